@@ -1,0 +1,1 @@
+"""ttt_mc.pretrain"""
