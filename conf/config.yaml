@@ -1,0 +1,40 @@
+# ttt-mc training: python -m ttt_mc task=franka_reach method=ttt scale=cpu
+defaults:
+  - task: franka_reach
+  - method: ttt
+  - encoder: vit_tiny
+  - scale: cpu
+  - _self_
+
+seed: 0
+device: auto          # auto | cpu | cuda | cuda:N
+threads: null         # torch intra-op threads; null keeps torch's default
+resume: null          # path of a run folder (or its checkpoint.pt) to continue
+progress: true        # tqdm progress bar
+autocast: true        # bf16 autocast for the encoder where the hardware multiplies bf16 fast
+
+ppo:                  # PixMC / MVP defaults (spec section 3)
+  clip_epsilon: 0.1
+  gamma: 0.99
+  gae_lambda: 0.95
+  value_coeff: 2.0
+  entropy_coeff: 0.0
+  max_grad_norm: 1.0
+  epochs: 10
+  minibatches: 4
+  lr_schedule: cos    # cos | constant
+  init_log_std: 0.0
+  embed_dim: 128      # image projection and joint embedding widths
+  hidden_sizes: [256, 128, 64]
+  timeout_is_terminal: true   # PixMC does not bootstrap on timeouts
+  success_window: 200         # success rate over the last N finished episodes
+
+hydra:
+  run:
+    dir: ${oc.select:resume,runs/${task.name}_${method.name}_${now:%Y%m%d-%H%M%S}}
+  sweep:
+    dir: runs/multirun_${now:%Y%m%d-%H%M%S}
+    subdir: ${hydra.job.num}
+  job:
+    name: train
+    chdir: false

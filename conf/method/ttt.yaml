@@ -1,0 +1,11 @@
+# TTT-MC: pixels + proprio; every K policy iterations the encoder (only) takes masked-reconstruction steps.
+name: ttt
+pixels: true
+ttt:
+  enabled: true
+  every_k: 20
+  steps: 10
+  batch_size: 64
+  mask_ratio: 0.75
+  optimizer: sgd      # sgd (momentum 0.9, as TTT-MAE) | adam | adamw
+  lr: 1.0e-3

@@ -1,0 +1,8 @@
+# CPU default: a full run on 2 cores in at most ~10 minutes (small images, few envs, fewer iterations).
+name: cpu
+num_envs: 32
+horizon: 32
+image_size: 64
+iterations: 150
+num_workers: 2
+checkpoint_every: 10

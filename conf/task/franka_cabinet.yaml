@@ -1,0 +1,6 @@
+# PixMC franka_cabinet: 1000 PPO iterations in the original (256 envs x 32 steps each).
+name: franka_cabinet
+iterations: 1000
+lr_state: 1.0e-3
+lr_pixels: 1.0e-3
+

@@ -1,0 +1,7 @@
+# PixMC franka_pick: 2000 PPO iterations in the original (256 envs x 32 steps each).
+name: franka_pick
+iterations: 2000
+lr_state: 1.0e-3
+lr_pixels: 1.0e-3
+distractor: null   # null | color | shape | size
+object: null       # null | cube | box | can | mug | banana

@@ -1,0 +1,6 @@
+# PixMC franka_reach: 500 PPO iterations in the original (256 envs x 32 steps each).
+name: franka_reach
+iterations: 500
+lr_state: 1.0e-3
+lr_pixels: 1.0e-3
+

@@ -1,0 +1,6 @@
+# PixMC kuka_cabinet: 1000 PPO iterations in the original (256 envs x 32 steps each).
+name: kuka_cabinet
+iterations: 1000
+lr_state: 5.0e-4
+lr_pixels: 5.0e-4
+

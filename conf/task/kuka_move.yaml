@@ -1,0 +1,6 @@
+# PixMC kuka_move: 2000 PPO iterations in the original (256 envs x 32 steps each).
+name: kuka_move
+iterations: 2000
+lr_state: 5.0e-4
+lr_pixels: 5.0e-4
+

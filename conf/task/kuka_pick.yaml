@@ -1,0 +1,7 @@
+# PixMC kuka_pick: 2000 PPO iterations in the original (256 envs x 32 steps each).
+name: kuka_pick
+iterations: 2000
+lr_state: 1.0e-3
+lr_pixels: 5.0e-4
+distractor: null   # null | color | shape | size
+object: null       # null | cube | box | can | mug | banana

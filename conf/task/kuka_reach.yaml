@@ -1,0 +1,6 @@
+# PixMC kuka_reach: 500 PPO iterations in the original (256 envs x 32 steps each).
+name: kuka_reach
+iterations: 500
+lr_state: 5.0e-4
+lr_pixels: 1.5e-3
+

@@ -1,0 +1,113 @@
+"""Policy building blocks of the pixel PPO controller (MVP's ``PixelActorCritic``), as plain ``nn.Module`` s.
+
+They are wrapped into TensorDict modules by :mod:`ttt_mc.training.builders`; keeping them key-free lets other
+pipelines use them with their own key names.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+
+from ttt_mc.models.mae import ViTEncoder, normalize_pixels
+from ttt_mc.models.precision import encoder_autocast
+
+
+class FrozenFeatureExtractor(nn.Module):
+    """uint8 pixels -> the encoder's CLS token *before* its final norm, without gradients.
+
+    This runs once per environment step during collection; the feature is stored in the batch so that PPO epochs
+    never re-run the ViT (as MVP caches its backbone output). The encoder is held by reference, so a test-time
+    training update of it is seen by the next rollout.
+    """
+
+    def __init__(self, encoder: ViTEncoder, autocast: bool = True) -> None:
+        super().__init__()
+        self.encoder = encoder
+        self.autocast = autocast
+
+    @torch.no_grad()
+    def forward(self, pixels: torch.Tensor) -> torch.Tensor:
+        images = normalize_pixels(pixels)
+        with encoder_autocast(images.device, enabled=self.autocast):
+            features = self.encoder.forward_features(images)
+        return features.float()
+
+
+class ImageProjector(nn.Module):
+    """Cached CLS feature -> final LayerNorm -> Linear(width, embed_dim), trained by PPO.
+
+    The LayerNorm starts as a copy of the encoder's final norm (MVP keeps that norm trainable); being a copy, PPO
+    never changes the encoder itself, so MVP's encoder stays exactly frozen and only TTT moves it.
+    """
+
+    def __init__(self, encoder_norm: nn.LayerNorm, embed_dim: int) -> None:
+        super().__init__()
+        self.norm = copy.deepcopy(encoder_norm)
+        for parameter in self.norm.parameters():
+            parameter.requires_grad_(True)
+        self.proj = nn.Linear(self.norm.normalized_shape[0], embed_dim)
+
+    def forward(self, cls_feature: torch.Tensor) -> torch.Tensor:
+        return self.proj(self.norm(cls_feature))
+
+
+class JointEmbedder(nn.Module):
+    """Proprioception (scaled joint positions and velocities) -> a linear joint embedding (MVP: no activation)."""
+
+    def __init__(self, proprio_dim: int, embed_dim: int) -> None:
+        super().__init__()
+        self.linear = nn.Linear(proprio_dim, embed_dim)
+
+    def forward(self, proprio: torch.Tensor) -> torch.Tensor:
+        return self.linear(proprio)
+
+
+def mlp(in_dim: int, hidden_sizes: Sequence[int], out_dim: int, output_gain: float) -> nn.Sequential:
+    """SELU MLP with MVP's orthogonal init: gain sqrt(2) on hidden layers, ``output_gain`` on the last one."""
+    layers: list[nn.Module] = []
+    sizes = [in_dim, *hidden_sizes]
+    for fan_in, fan_out in zip(sizes[:-1], sizes[1:], strict=True):
+        layers += [nn.Linear(fan_in, fan_out), nn.SELU()]
+    layers.append(nn.Linear(sizes[-1], out_dim))
+    linears = [layer for layer in layers if isinstance(layer, nn.Linear)]
+    for layer in linears[:-1]:
+        nn.init.orthogonal_(layer.weight, gain=math.sqrt(2.0))
+    nn.init.orthogonal_(linears[-1].weight, gain=output_gain)
+    return nn.Sequential(*layers)
+
+
+class GaussianActorHead(nn.Module):
+    """Embedding -> (loc, scale) of a diagonal Gaussian with a state-independent learned log-std.
+
+    MVP passes the *variance* as ``scale_tril`` of a MultivariateNormal, so its effective standard deviation is
+    ``exp(log_std) ** 2``; we reproduce that quirk (``scale = exp(2 * log_std)``) because the published numbers
+    were measured with it.
+    """
+
+    def __init__(
+        self, in_dim: int, action_dim: int, hidden_sizes: Sequence[int], init_log_std: float = 0.0
+    ) -> None:
+        super().__init__()
+        self.mean = mlp(in_dim, hidden_sizes, action_dim, output_gain=0.01)
+        self.log_std = nn.Parameter(torch.full((action_dim,), float(init_log_std)))
+
+    def forward(self, embedding: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        loc = self.mean(embedding)
+        scale = torch.exp(2.0 * self.log_std).expand_as(loc)
+        return loc, scale
+
+
+class ValueHead(nn.Module):
+    """Embedding -> state value (separate network from the actor, as in MVP)."""
+
+    def __init__(self, in_dim: int, hidden_sizes: Sequence[int]) -> None:
+        super().__init__()
+        self.net = mlp(in_dim, hidden_sizes, 1, output_gain=1.0)
+
+    def forward(self, embedding: torch.Tensor) -> torch.Tensor:
+        return self.net(embedding)

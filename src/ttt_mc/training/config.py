@@ -1,0 +1,57 @@
+"""Checks on a composed config, run before any work starts, with messages that name the bad value."""
+
+from __future__ import annotations
+
+import torch
+from omegaconf import DictConfig
+
+POSITIVE_INTS = (
+    ("scale.num_envs", lambda c: c.scale.num_envs),
+    ("scale.horizon", lambda c: c.scale.horizon),
+    ("scale.image_size", lambda c: c.scale.image_size),
+    ("scale.num_workers", lambda c: c.scale.num_workers),
+    ("scale.checkpoint_every", lambda c: c.scale.checkpoint_every),
+    ("ppo.epochs", lambda c: c.ppo.epochs),
+    ("ppo.minibatches", lambda c: c.ppo.minibatches),
+    ("ppo.success_window", lambda c: c.ppo.success_window),
+)
+LR_SCHEDULES = ("cos", "constant")
+
+
+def _require_positive_int(name: str, value: object) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+
+
+def total_iterations(cfg: DictConfig) -> int:
+    """The scale preset's iteration count, or the task's PixMC count when the preset leaves it null."""
+    return int(cfg.scale.iterations if cfg.scale.iterations is not None else cfg.task.iterations)
+
+
+def validate_config(cfg: DictConfig) -> None:
+    """Raise ``ValueError`` for counts that are not positive and for shapes that cannot work."""
+    for name, getter in POSITIVE_INTS:
+        _require_positive_int(name, getter(cfg))
+    _require_positive_int("iterations (scale.iterations or task.iterations)", total_iterations(cfg))
+    frames = cfg.scale.num_envs * cfg.scale.horizon
+    if frames % cfg.ppo.minibatches:
+        raise ValueError(
+            f"num_envs x horizon = {frames} frames cannot be split into ppo.minibatches={cfg.ppo.minibatches}"
+            " equal minibatches"
+        )
+    if cfg.ppo.lr_schedule not in LR_SCHEDULES:
+        raise ValueError(f"ppo.lr_schedule={cfg.ppo.lr_schedule!r}; expected one of {LR_SCHEDULES}")
+    for name in ("clip_epsilon", "gamma", "gae_lambda"):
+        value = cfg.ppo[name]
+        if not 0.0 < value <= 1.0:
+            raise ValueError(f"ppo.{name} must be in (0, 1], got {value!r}")
+
+
+def resolve_device(name: str) -> torch.device:
+    """``auto`` picks CUDA when present, else the CPU; anything else is passed to ``torch.device``."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    device = torch.device(name)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"device={name!r} asked for CUDA, but torch.cuda.is_available() is False")
+    return device

@@ -1,0 +1,109 @@
+"""A run folder: resolved config, metrics CSV, checkpoint and learning-curve PNG, each written atomically."""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import tempfile
+from pathlib import Path
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+CONFIG_FILE = "config.yaml"
+METRICS_FILE = "metrics.csv"
+CHECKPOINT_FILE = "checkpoint.pt"
+CURVES_FILE = "curves.png"
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write to a temporary file beside ``path`` and rename it over, so readers never see half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def atomic_torch_save(obj: object, path: Path) -> None:
+    buffer = io.BytesIO()
+    torch.save(obj, buffer)
+    atomic_write_bytes(path, buffer.getvalue())
+
+
+class RunDir:
+    """Paths and writers of one training run."""
+
+    def __init__(self, root: str | Path) -> None:
+        self.root = Path(root)
+        self.root.mkdir(parents=True, exist_ok=True)
+
+    @property
+    def checkpoint(self) -> Path:
+        return self.root / CHECKPOINT_FILE
+
+    @property
+    def metrics(self) -> Path:
+        return self.root / METRICS_FILE
+
+    @property
+    def curves(self) -> Path:
+        return self.root / CURVES_FILE
+
+    def save_config(self, cfg: DictConfig) -> None:
+        atomic_write_bytes(self.root / CONFIG_FILE, OmegaConf.to_yaml(cfg, resolve=True).encode())
+
+    def load_config(self) -> DictConfig:
+        path = self.root / CONFIG_FILE
+        if not path.is_file():
+            raise FileNotFoundError(f"cannot resume: {path} does not exist (expected a ttt_mc run folder)")
+        return OmegaConf.load(path)
+
+    def save_metrics(self, rows: list[dict]) -> None:
+        if not rows:
+            return
+        text = io.StringIO()
+        writer = csv.DictWriter(text, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+        atomic_write_bytes(self.metrics, text.getvalue().encode())
+
+    def save_checkpoint(self, state: dict) -> None:
+        atomic_torch_save(state, self.checkpoint)
+
+    def load_checkpoint(self) -> dict:
+        if not self.checkpoint.is_file():
+            raise FileNotFoundError(f"cannot resume: no checkpoint at {self.checkpoint}")
+        try:
+            return torch.load(self.checkpoint, map_location="cpu", weights_only=False)
+        except Exception as error:  # a torn or foreign file: say which and why
+            raise RuntimeError(f"cannot resume: {self.checkpoint} is not a readable checkpoint ({error})") from error
+
+    def save_curves(self, rows: list[dict], title: str) -> None:
+        """Success rate and episode return against environment steps."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        frames = [row["frames"] for row in rows]
+        fig, (ax_success, ax_return) = plt.subplots(1, 2, figsize=(10, 3.6))
+        ax_success.plot(frames, [100.0 * row["success_rate"] for row in rows])
+        ax_success.set(xlabel="environment steps", ylabel="success rate (%)", ylim=(-2, 102))
+        ax_return.plot(frames, [row["episode_return"] for row in rows])
+        ax_return.set(xlabel="environment steps", ylabel="episode return")
+        for ax in (ax_success, ax_return):
+            ax.grid(alpha=0.3)
+        fig.suptitle(title)
+        fig.tight_layout()
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png", dpi=110)
+        plt.close(fig)
+        atomic_write_bytes(self.curves, buffer.getvalue())
