@@ -1,1 +1,39 @@
-"""ttt_mc.models"""
+"""ttt_mc.models: ViT encoder, masked autoencoder, checkpoint loading, mixed precision."""
+
+from ttt_mc.models.checkpoints import (
+    CheckpointError,
+    CheckpointInfo,
+    build_encoder,
+    build_mae,
+    load_checkpoint,
+    save_mae_checkpoint,
+)
+from ttt_mc.models.mae import (
+    IMAGENET_MEAN,
+    IMAGENET_STD,
+    SIZES,
+    MaskedAutoencoderViT,
+    ViTEncoder,
+    ViTSize,
+    denormalize_pixels,
+    normalize_pixels,
+)
+from ttt_mc.models.precision import encoder_autocast
+
+__all__ = [
+    "IMAGENET_MEAN",
+    "IMAGENET_STD",
+    "SIZES",
+    "CheckpointError",
+    "CheckpointInfo",
+    "MaskedAutoencoderViT",
+    "ViTEncoder",
+    "ViTSize",
+    "build_encoder",
+    "build_mae",
+    "denormalize_pixels",
+    "encoder_autocast",
+    "load_checkpoint",
+    "normalize_pixels",
+    "save_mae_checkpoint",
+]

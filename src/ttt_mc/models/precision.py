@@ -1,0 +1,37 @@
+"""Mixed precision for the encoder: bf16 autocast where the hardware runs bf16 matmuls natively.
+
+On CPUs with AMX or AVX512-BF16 (oneDNN kernels), bf16 matmuls are several times faster than fp32; on
+other CPUs bf16 is emulated and slower, so autocast stays off there. Losses stay fp32
+(``MaskedAutoencoderViT.forward`` computes its loss outside autocast).
+"""
+
+from __future__ import annotations
+
+import contextlib
+from contextlib import AbstractContextManager
+
+import torch
+
+
+def cpu_has_fast_bf16() -> bool:
+    """True when the CPU has AMX tiles or AVX512-BF16 (what oneDNN uses for fast bf16 matmuls)."""
+    probes = ("_is_amx_tile_supported", "_is_avx512_bf16_supported")
+    return any(getattr(torch.cpu, probe, lambda: False)() for probe in probes)
+
+
+def bf16_supported(device: torch.device | str) -> bool:
+    """Whether bf16 autocast is worth using on ``device``."""
+    device = torch.device(device)
+    if device.type == "cuda":
+        return torch.cuda.is_available() and torch.cuda.is_bf16_supported()
+    if device.type == "cpu":
+        return cpu_has_fast_bf16()
+    return False
+
+
+def encoder_autocast(device: torch.device | str, enabled: bool = True) -> AbstractContextManager:
+    """bf16 autocast on ``device`` when supported and ``enabled``, else a no-op context."""
+    device = torch.device(device)
+    if enabled and bf16_supported(device):
+        return torch.autocast(device_type=device.type, dtype=torch.bfloat16)
+    return contextlib.nullcontext()
