@@ -89,9 +89,7 @@ class GaussianActorHead(nn.Module):
     were measured with it.
     """
 
-    def __init__(
-        self, in_dim: int, action_dim: int, hidden_sizes: Sequence[int], init_log_std: float = 0.0
-    ) -> None:
+    def __init__(self, in_dim: int, action_dim: int, hidden_sizes: Sequence[int], init_log_std: float = 0.0) -> None:
         super().__init__()
         self.mean = mlp(in_dim, hidden_sizes, action_dim, output_gain=0.01)
         self.log_std = nn.Parameter(torch.full((action_dim,), float(init_log_std)))

@@ -91,9 +91,7 @@ def build_policy(
         )
         proprio_dim = env.observation_spec["proprio"].shape[-1]
         common = TensorDictSequential(
-            TensorDictModule(
-                ImageProjector(mae.encoder.norm, ppo.embed_dim), ["cls_feature"], ["image_embedding"]
-            ),
+            TensorDictModule(ImageProjector(mae.encoder.norm, ppo.embed_dim), ["cls_feature"], ["image_embedding"]),
             TensorDictModule(JointEmbedder(proprio_dim, ppo.embed_dim), ["proprio"], ["joint_embedding"]),
             TensorDictModule(ConcatEmbeddings(), ["image_embedding", "joint_embedding"], ["embedding"]),
         )

@@ -120,8 +120,10 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
         if ttt is not None:
             ttt.load_state_dict(state["ttt"])
         start_iteration, frames, elapsed = state["iteration"], state["frames"], state["elapsed"]
-        rows, successes, returns = state["rows"], deque(state["successes"], successes.maxlen), deque(
-            state["returns"], returns.maxlen
+        rows, successes, returns = (
+            state["rows"],
+            deque(state["successes"], successes.maxlen),
+            deque(state["returns"], returns.maxlen),
         )
         torch.set_rng_state(state["torch_rng"])
     else:
@@ -196,7 +198,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
                 for minibatch in buffer:
                     losses = loss_module(minibatch)
                     loss = losses["loss_objective"] + losses["loss_critic"]
-                    if "loss_entropy" in losses.keys():
+                    if "loss_entropy" in losses:
                         loss = loss + losses["loss_entropy"]
                     if not torch.isfinite(loss):
                         raise TrainingDiverged(

@@ -1,0 +1,69 @@
+"""Policy building blocks: cached features, MVP's std quirk, init gains, frozen-encoder separation."""
+
+import math
+
+import torch
+
+from ttt_mc.models import build_encoder, normalize_pixels
+from ttt_mc.models.policy import FrozenFeatureExtractor, GaussianActorHead, ImageProjector, JointEmbedder, mlp
+
+
+def tiny_encoder():
+    torch.manual_seed(0)
+    return build_encoder("vit_tiny", img_size=32, depth=2, embed_dim=32, num_heads=2)
+
+
+def test_feature_extractor_caches_the_pre_norm_cls_without_gradients():
+    encoder = tiny_encoder()
+    pixels = torch.randint(0, 256, (3, 3, 32, 32), dtype=torch.uint8)
+    features = FrozenFeatureExtractor(encoder, autocast=False)(pixels)
+    assert features.shape == (3, 32) and not features.requires_grad
+    expected = encoder.forward_features(normalize_pixels(pixels))
+    torch.testing.assert_close(features, expected.detach())
+    # after the final norm it is exactly what build_encoder's forward returns
+    torch.testing.assert_close(encoder.norm(features), encoder(normalize_pixels(pixels)).detach())
+
+
+def test_bf16_autocast_features_stay_close_to_fp32():
+    encoder = tiny_encoder()
+    pixels = torch.randint(0, 256, (4, 3, 32, 32), dtype=torch.uint8)
+    fp32 = FrozenFeatureExtractor(encoder, autocast=False)(pixels)
+    mixed = FrozenFeatureExtractor(encoder, autocast=True)(pixels)
+    assert mixed.dtype == torch.float32
+    assert (mixed - fp32).abs().max() < 0.1 * fp32.abs().max()
+
+
+def test_projector_norm_is_a_trainable_copy_not_the_encoder_norm():
+    encoder = tiny_encoder()
+    projector = ImageProjector(encoder.norm, embed_dim=8)
+    before = encoder.norm.weight.detach().clone()
+    projector(torch.randn(5, 32)).sum().backward()
+    with torch.no_grad():
+        projector.norm.weight.add_(1.0)
+    assert projector.norm.weight.grad is not None
+    torch.testing.assert_close(encoder.norm.weight.detach(), before)
+    assert encoder.norm.weight.grad is None
+
+
+def test_gaussian_head_reproduces_mvp_variance_as_scale():
+    head = GaussianActorHead(in_dim=6, action_dim=3, hidden_sizes=[16, 8], init_log_std=0.3)
+    loc, scale = head(torch.randn(4, 6))
+    assert loc.shape == scale.shape == (4, 3)
+    torch.testing.assert_close(scale, torch.full((4, 3), math.exp(0.6)))
+
+
+def test_mlp_orthogonal_init_gains():
+    net = mlp(64, [32, 16], 4, output_gain=0.01)
+    linears = [m for m in net if isinstance(m, torch.nn.Linear)]
+    assert [m.out_features for m in linears] == [32, 16, 4]
+    hidden = linears[0].weight
+    torch.testing.assert_close(hidden @ hidden.T, 2.0 * torch.eye(32), atol=1e-4, rtol=0)
+    out = linears[-1].weight
+    torch.testing.assert_close(out @ out.T, 1e-4 * torch.eye(4), atol=1e-7, rtol=0)
+    assert isinstance(net[1], torch.nn.SELU)
+
+
+def test_joint_embedder_is_linear():
+    embedder = JointEmbedder(18, 8)
+    x = torch.randn(2, 18)
+    torch.testing.assert_close(embedder(2 * x) - embedder(x), embedder(x) - embedder(torch.zeros(2, 18)))
