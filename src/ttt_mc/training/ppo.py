@@ -202,7 +202,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
                         loss = loss + losses["loss_entropy"]
                     if not torch.isfinite(loss):
                         raise TrainingDiverged(
-                            f"non-finite PPO loss ({loss.item()}) at iteration {iteration}, epoch {epoch}; "
+                            f"non-finite PPO loss ({loss.item()}) at iteration {iteration + 1}, epoch {epoch + 1}; "
                             f"training stopped, the last good checkpoint is kept at {run.checkpoint}"
                         )
                     optimizer.zero_grad(set_to_none=True)

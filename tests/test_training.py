@@ -1,0 +1,119 @@
+"""Short real runs of each method on FrankaReach: what each method may change, run folders, resume, failures."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+from ttt_mc._paths import config_dir
+from ttt_mc.models import build_mae
+from ttt_mc.training import TrainingDiverged, train
+from ttt_mc.training import ppo as ppo_module
+from ttt_mc.training.run_dir import RunDir
+
+TINY = [
+    "task=franka_reach",
+    "scale.num_envs=2",
+    "scale.horizon=8",
+    "scale.image_size=32",
+    "scale.num_workers=1",
+    "scale.iterations=2",
+    "scale.checkpoint_every=1",
+    "ppo.epochs=2",
+    "ppo.minibatches=2",
+    "progress=false",
+]
+
+
+def tiny_cfg(method: str, *overrides: str):
+    with initialize_config_dir(str(config_dir()), version_base=None):
+        return compose("config", overrides=[f"method={method}", *TINY, *overrides])
+
+
+def builtin_mae():
+    return build_mae("vit_tiny", checkpoint="builtin", img_size=32)
+
+
+def split_state(state: dict) -> tuple[dict, dict]:
+    encoder = {k: v for k, v in state.items() if k.startswith("encoder.")}
+    decoder = {k: v for k, v in state.items() if not k.startswith("encoder.")}
+    return encoder, decoder
+
+
+def assert_same(a: dict, b: dict) -> None:
+    assert a.keys() == b.keys()
+    for key in a:
+        assert torch.equal(a[key], b[key]), key
+
+
+def test_mvp_trains_the_policy_and_leaves_the_encoder_unchanged(tmp_path):
+    rows = train(tiny_cfg("mvp"), tmp_path)
+    assert [row["iteration"] for row in rows] == [1, 2]
+    assert rows[-1]["frames"] == 2 * 2 * 8
+    state = RunDir(tmp_path).load_checkpoint()
+    assert_same(state["mae"], builtin_mae().state_dict())
+    log_std = state["actor"]["module.1.module.0.module.log_std"]
+    assert not torch.equal(log_std, torch.zeros_like(log_std)), "PPO moved the policy"
+
+
+def test_ttt_changes_the_encoder_and_not_the_decoder(tmp_path):
+    cfg = tiny_cfg("ttt", "method.ttt.every_k=1", "method.ttt.steps=2", "method.ttt.batch_size=8")
+    rows = train(cfg, tmp_path)
+    assert all(row["ttt_loss"] != "" for row in rows)
+    encoder, decoder = split_state(RunDir(tmp_path).load_checkpoint()["mae"])
+    encoder0, decoder0 = split_state(builtin_mae().state_dict())
+    assert_same(decoder, decoder0)
+    moved = [key for key in encoder if not torch.equal(encoder[key], encoder0[key])]
+    assert "encoder.blocks.0.attn.qkv.weight" in moved and "encoder.patch_embed.proj.weight" in moved
+    assert "encoder.pos_embed" not in moved, "the sin-cos position embedding is fixed"
+
+
+def test_oracle_needs_no_encoder_and_writes_a_run_folder(tmp_path):
+    rows = train(tiny_cfg("oracle"), tmp_path)
+    run = RunDir(tmp_path)
+    assert run.load_checkpoint()["mae"] is None
+    assert {p.name for p in tmp_path.iterdir()} >= {"config.yaml", "metrics.csv", "checkpoint.pt", "curves.png"}
+    lines = run.metrics.read_text().splitlines()
+    assert len(lines) == 1 + len(rows) and lines[0].startswith("iteration,frames,")
+    assert not list(tmp_path.glob(".*.tmp")), "no half-written files left behind"
+
+
+def test_resume_continues_where_the_run_stopped(tmp_path):
+    train(tiny_cfg("oracle"), tmp_path)
+    rows = train(tiny_cfg("oracle", f"resume={tmp_path}", "scale.iterations=3"), tmp_path)
+    assert [row["iteration"] for row in rows] == [1, 2, 3]
+    assert [row["frames"] for row in rows] == [16, 32, 48]
+    assert RunDir(tmp_path).load_checkpoint()["iteration"] == 3
+
+
+def test_nan_loss_stops_and_keeps_the_last_good_checkpoint(tmp_path, monkeypatch):
+    calls = {"n": 0}
+    original = ppo_module.normalize_advantage
+
+    def poisoned(batch):
+        calls["n"] += 1
+        original(batch)
+        if calls["n"] == 2:
+            batch["advantage"] = torch.full_like(batch["advantage"], float("nan"))
+
+    monkeypatch.setattr(ppo_module, "normalize_advantage", poisoned)
+    with pytest.raises(TrainingDiverged, match="iteration 2.*last good checkpoint"):
+        train(tiny_cfg("oracle"), tmp_path)
+    assert RunDir(tmp_path).load_checkpoint()["iteration"] == 1
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("scale.num_envs=0", "scale.num_envs must be a positive integer, got 0"),
+        ("scale.horizon=-3", "scale.horizon must be a positive integer, got -3"),
+        ("ppo.minibatches=3", "cannot be split into ppo.minibatches=3"),
+        ("scale.image_size=40", "40"),
+        ("encoder.checkpoint=/nonexistent/mae.pth", "/nonexistent/mae.pth"),
+    ],
+)
+def test_bad_input_fails_before_work_starts(tmp_path, override, message):
+    with pytest.raises((ValueError, FileNotFoundError), match=message):
+        train(tiny_cfg("ttt", override), tmp_path)
+    assert not (tmp_path / "metrics.csv").exists()
