@@ -1,1 +1,37 @@
-"""ttt_mc.envs"""
+"""PixMC tasks re-created in MuJoCo, as batched TorchRL envs.
+
+    env = make_env("FrankaReach", num_envs=16, image_size=112, num_workers=2, seed=0)
+    td = env.reset()            # pixels (N,3,H,W) uint8, proprio, state, success
+    td = env.rand_step(td)      # action (N,A) in [-1,1] -> reward, done/terminated/truncated, success
+
+Layout: ``assets/`` (MjSpec builders: robots, shared scene, props), ``tasks/`` (one file per task family, one
+``TaskSpec`` per robot), ``sim.py`` (``BatchSim`` on ``mujoco.batch.Batch``), ``render.py`` (in-process or
+worker-process rendering), ``pixmc_env.py`` (the TorchRL env), ``factory.py`` (``make_env``),
+``constants.py``.
+
+How to add a task (e.g. FrankaPick in tasks/pick.py):
+1. Write props builders in ``assets/`` (``add_*(spec)``; give per-env randomised things a joint or a mocap
+body,
+   since renderers only see qpos and mocap poses).
+2. In the family file define a ``TaskSpec`` (see tasks/base.py): ``add_robot`` (e.g. ``add_franka``),
+   ``add_props``, ``episode_length``, ``reset_props(sim, ids, rng)``, ``reward_terms`` named as in the spec
+   (summed), ``success`` (per-step condition), ``success_rule`` (HOLD or ANY), ``failure`` (extra
+   termination), ``task_state`` + ``task_state_dim`` (oracle features after the proprio prefix).
+3. Export ``TASKS = {spec.name: spec, ...}`` from the family file and merge it in ``tasks/__init__.py``.
+A new robot builder returns a ``RobotDescription`` (robot.py) and reuses ``assets/spec_utils`` collision bits.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported anywhere below
+
+from ttt_mc.envs.factory import make_env  # noqa: E402
+from ttt_mc.envs.pixmc_env import PixMCEnv  # noqa: E402
+from ttt_mc.envs.robot import RobotDescription  # noqa: E402
+from ttt_mc.envs.tasks import TASKS  # noqa: E402
+
+TASK_NAMES: tuple[str, ...] = tuple(sorted(TASKS))
+
+__all__ = ["TASK_NAMES", "PixMCEnv", "RobotDescription", "make_env"]

@@ -1,0 +1,1 @@
+"""MJCF builders (MjSpec): robots, the shared scene, task props."""

@@ -1,0 +1,56 @@
+"""Every number the PixMC port uses, in one place.
+
+Values marked "spec" come from /work/shared/reference/pixmc_tasks.md (the MVP code); values marked "ours" are
+choices of this port (the spec leaves them to Isaac Gym defaults, or the spec value is unstable in MuJoCo).
+"""
+
+from __future__ import annotations
+
+# --- timing -------------------------------------------------------------------------------------------------
+CONTROL_DT = 1.0 / 60.0  # spec: env step and the dt used in the action integration
+SUBSTEPS = 4  # ours: a single 1/60 s MuJoCo step is unstable; 4 substeps of 1/240 s settle
+PHYSICS_DT = CONTROL_DT / SUBSTEPS
+
+# --- action / observation scaling (spec 1.3, 1.6) -----------------------------------------------------------
+ACTION_CLIP = 1.0
+ACTION_SCALE = 7.5
+DOF_VELOCITY_SCALE = 0.1
+OBS_CLIP = 5.0
+RESET_NOISE = 0.125  # spec 1.5: q = clamp(q_default + U(-0.125, 0.125), lower, upper)
+
+# --- success bookkeeping (spec 1.9) -------------------------------------------------------------------------
+SUCCESS_HOLD_STEPS = 10
+
+# --- Franka drive (spec 1.3 table; finger gains are ours) ---------------------------------------------------
+FRANKA_ARM_KP = 400.0  # spec
+FRANKA_ARM_KD = 80.0  # spec
+FRANKA_ARM_EFFORT = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)  # spec (URDF)
+# ours: the spec's 1e6 N/m finger stiffness is far beyond what explicit stiffness at 1/240 s tolerates for a
+# 15 g finger; 2000 N/m with finger armature 0.1 kg and kd 100 (implicit damping) is stable and reaches a 1 cm
+# target in ~3 control steps, with the spec's 200 N force limit.
+FRANKA_FINGER_KP = 2000.0
+FRANKA_FINGER_KD = 100.0
+FRANKA_FINGER_EFFORT = 200.0  # spec (override of the URDF's 20 N)
+FRANKA_FINGER_ARMATURE = 0.1  # ours
+FRANKA_ARM_ARMATURE = 0.01  # ours (small, keeps the PD well conditioned)
+
+# --- contact and friction (ours: Isaac Gym defaults are unknown) --------------------------------------------
+FRICTION = (1.0, 0.005, 0.0001)  # MuJoCo default sliding/torsional/rolling
+PAD_FRICTION = (1.5, 0.01, 0.0001)  # rubber finger pads grip a little better
+ARM_CONTACT_TERMINATES = True  # spec 1.8 (any arm-link contact here; the spec uses net force > 1 N)
+
+# --- rendering (franka_camera.md) ---------------------------------------------------------------------------
+FRANKA_CAMERA_FOVY = 104.95  # square pixels, the 224x224 centre crop of a 298x224 hfov-120 sensor
+CAMERA_ZNEAR_M = 0.005  # absolute near plane; must be < 1.5 cm so the hand housing shows in the wrist view
+CAMERA_ZFAR_M = 20.0
+OFFSCREEN_MAX_PX = 512  # offscreen buffer size (largest render, including overview cameras)
+
+# --- world layout (spec 1.2) --------------------------------------------------------------------------------
+ROBOT_BASE_POS = (1.0, 0.0, 0.0)
+ROBOT_BASE_QUAT = (0.0, 0.0, 0.0, 1.0)  # 180 deg about z (w, x, y, z)
+TABLE_SIZE = (0.6, 1.0, 0.4)
+TABLE_CENTER = (0.5, 0.0, 0.2)
+GOAL_RADIUS = 0.04
+GOAL_RGBA = (0.466, 0.674, 0.188, 1.0)
+TABLE_RGBA = (0.95, 0.95, 0.95, 1.0)
+GRAVITY = (0.0, 0.0, -9.81)

@@ -1,0 +1,56 @@
+"""``make_env``: build a PixMC env by task name, with checked arguments."""
+
+from __future__ import annotations
+
+import torch
+
+from ttt_mc.envs.pixmc_env import PixMCEnv
+from ttt_mc.envs.tasks import TASKS
+
+ENV_OPTIONS = ("episode_length",)  # options handled by the env itself; tasks add their own (TaskSpec.options)
+
+
+def make_env(
+    name: str,
+    num_envs: int = 1,
+    image_size: int = 224,
+    *,
+    pixels: bool = True,
+    device: str | torch.device = "cpu",
+    seed: int | None = None,
+    num_workers: int = 1,
+    **options: object,
+) -> PixMCEnv:
+    """The PixMC task ``name`` (see ``TASK_NAMES``) as a batched TorchRL env with ``num_envs`` copies.
+
+    ``num_workers > 1`` renders across that many processes (one core each); physics stays in this process.
+    ``options``: ``episode_length`` (int, default the spec's) or a task-specific option of that task.
+    """
+    if name not in TASKS:
+        raise ValueError(f"unknown task {name!r}; valid names: {sorted(TASKS)}")
+    for arg, value in (("num_envs", num_envs), ("image_size", image_size), ("num_workers", num_workers)):
+        if not isinstance(value, int) or value <= 0:
+            raise ValueError(f"{arg} must be a positive int, got {value!r}")
+    task = TASKS[name]
+    env_options = {}
+    for key, value in options.items():
+        if key in task.options:
+            task = task.options[key](task, value)
+        elif key in ENV_OPTIONS:
+            env_options[key] = value
+        else:
+            valid = sorted({*ENV_OPTIONS, *task.options})
+            raise ValueError(f"unknown option {key!r} for task {name!r}; valid options: {valid}")
+    episode_length = env_options.get("episode_length")
+    if episode_length is not None and (not isinstance(episode_length, int) or episode_length <= 0):
+        raise ValueError(f"episode_length must be a positive int, got {episode_length!r}")
+    return PixMCEnv(
+        task,
+        num_envs,
+        image_size,
+        pixels=pixels,
+        device=device,
+        seed=seed,
+        num_workers=min(num_workers, num_envs),
+        episode_length=episode_length,
+    )

@@ -1,0 +1,221 @@
+"""``PixMCEnv``: a batched TorchRL env (batch_size [N]) running one ``TaskSpec`` on ``mujoco.batch.Batch``.
+
+Common PixMC mechanics live here (spec section 1): delta joint targets integrated from the previous target,
+proprioception, the robot reset noise, arm-contact / timeout termination, the success counter; the task
+supplies props, reset ranges, reward terms, the success condition and the oracle features.
+
+Keys: ``pixels`` uint8 (N, 3, H, W) when pixels=True; ``proprio`` (N, P) and ``state`` (N, S) float32;
+``success`` bool (N, 1) = the episode's success flag so far; ``action`` float32 (N, A) in [-1, 1];
+``reward`` (N, 1); ``done``/``terminated``/``truncated`` bool (N, 1), truncated = episode length reached.
+Partial resets follow TorchRL's ``_reset`` mask, so collectors auto-reset finished envs.
+
+Departure from Isaac Gym: the first observation of an episode is the fresh reset observation (TorchRL
+auto-reset), not the stale last observation of the previous episode.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Binary, Bounded, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from ttt_mc.envs import constants as C
+from ttt_mc.envs.assets.scene import add_overview_camera, compile_scene, new_scene
+from ttt_mc.envs.assets.spec_utils import add_contact_sensor
+from ttt_mc.envs.render import FrameRenderer, LocalRenderer, RenderPool
+from ttt_mc.envs.robot import RobotDescription
+from ttt_mc.envs.sim import ARM_CONTACT_SENSOR_PREFIX, BatchSim
+from ttt_mc.envs.tasks.base import SuccessRule, TaskSpec
+
+
+def build_model(task: TaskSpec) -> tuple[mujoco.MjModel, RobotDescription]:
+    """Compile the task's scene: shared world + robot + task props + arm-contact sensors."""
+    spec = new_scene(task.name)
+    robot = task.add_robot(spec)
+    task.add_props(spec)
+    add_overview_camera(spec)
+    for body in robot.arm_link_bodies:
+        add_contact_sensor(spec, ARM_CONTACT_SENSOR_PREFIX + body, body)
+    return compile_scene(spec), robot
+
+
+class PixMCEnv(EnvBase):
+    """N parallel copies of one PixMC task (see the module docstring for keys and semantics)."""
+
+    def __init__(
+        self,
+        task: TaskSpec,
+        num_envs: int = 1,
+        image_size: int = 224,
+        *,
+        pixels: bool = True,
+        device: str | torch.device = "cpu",
+        seed: int | None = None,
+        num_workers: int = 1,
+        episode_length: int | None = None,
+    ) -> None:
+        super().__init__(device=device, batch_size=torch.Size([num_envs]))
+        self.task = task
+        self.model, self.robot = build_model(task)
+        self.num_envs = num_envs
+        self.image_size = image_size
+        self.from_pixels = pixels
+        self.episode_length = episode_length or task.episode_length
+        self.sim = BatchSim(self.model, self.robot, num_envs, nthread=max(1, num_workers))
+        self._speed = C.CONTROL_DT * C.ACTION_SCALE * np.asarray(self.robot.speed_scale)
+        self._targets = np.tile(np.asarray(self.robot.default_qpos), (num_envs, 1))
+        self._progress = np.zeros(num_envs, dtype=np.int64)
+        self._success_count = np.zeros(num_envs, dtype=np.int64)
+        self._renderer = self._make_renderer(num_workers) if pixels else None
+        self._extra_renderers: dict[tuple[str, int], FrameRenderer] = {}
+        self._make_specs()
+        self._rng = np.random.default_rng(seed)
+
+    # --- construction ---------------------------------------------------------------------------------------
+    def _make_renderer(self, num_workers: int) -> LocalRenderer | RenderPool:
+        args = (self.model, self.robot.camera, self.image_size, self.num_envs)
+        return RenderPool(*args, num_workers=num_workers) if num_workers > 1 else LocalRenderer(*args)
+
+    def _make_specs(self) -> None:
+        n, dof = self.num_envs, self.robot.num_dofs
+        obs = {
+            "proprio": Unbounded((n, 2 * dof), dtype=torch.float32, device=self.device),
+            "state": Unbounded(
+                (n, 2 * dof + self.task.task_state_dim), dtype=torch.float32, device=self.device
+            ),
+            "success": Binary(n=1, shape=(n, 1), dtype=torch.bool, device=self.device),
+        }
+        if self.from_pixels:
+            s = self.image_size
+            obs["pixels"] = Bounded(0, 255, (n, 3, s, s), dtype=torch.uint8, device=self.device)
+        self.observation_spec = Composite(obs, shape=(n,))
+        self.action_spec = Bounded(-1.0, 1.0, (n, dof), dtype=torch.float32, device=self.device)
+        self.reward_spec = Unbounded((n, 1), dtype=torch.float32, device=self.device)
+        self.done_spec = Composite(
+            {
+                k: Binary(n=1, shape=(n, 1), dtype=torch.bool, device=self.device)
+                for k in ("done", "terminated", "truncated")
+            },
+            shape=(n,),
+        )
+
+    # --- TorchRL hooks --------------------------------------------------------------------------------------
+    def _set_seed(self, seed: int | None) -> None:
+        self._rng = np.random.default_rng(seed)
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        ids = self._reset_ids(tensordict)
+        self._reset_robot(ids)
+        self.task.reset_props(self.sim, ids, self._rng)
+        self.sim.forward(ids)
+        self._progress[ids] = 0
+        self._success_count[ids] = 0
+        if self._renderer is not None:
+            self._renderer.render(self.sim.render_state(), ids)
+        return self._observation()
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = np.clip(
+            tensordict["action"].detach().cpu().numpy().astype(np.float64), -C.ACTION_CLIP, C.ACTION_CLIP
+        )
+        self._targets = np.clip(self._targets + self._speed * action, self.sim.lower, self.sim.upper)
+        self.sim.step(self._targets)
+        self._progress += 1
+        reward = self.task.reward(self.sim, action)
+        self._update_success(self.task.success(self.sim))
+        terminated = self.sim.arm_contact() if C.ARM_CONTACT_TERMINATES else np.zeros(self.num_envs, bool)
+        if self.task.failure is not None:
+            terminated = terminated | self.task.failure(self.sim)
+        truncated = self._progress >= self.episode_length
+        if self._renderer is not None:
+            self._renderer.render(self.sim.render_state(), np.arange(self.num_envs))
+        out = self._observation()
+        out.update(
+            {
+                "reward": self._column(reward, torch.float32),
+                "terminated": self._column(terminated, torch.bool),
+                "truncated": self._column(truncated, torch.bool),
+                "done": self._column(terminated | truncated, torch.bool),
+            }
+        )
+        return out
+
+    # --- mechanics ------------------------------------------------------------------------------------------
+    def _reset_ids(self, tensordict: TensorDictBase | None) -> np.ndarray:
+        if tensordict is not None and "_reset" in tensordict:
+            return np.flatnonzero(tensordict["_reset"].reshape(self.num_envs).cpu().numpy())
+        return np.arange(self.num_envs)
+
+    def _reset_robot(self, ids: np.ndarray) -> None:
+        """Spec 1.5: q = clamp(default + U(-0.125, 0.125), lower, upper) per joint; at rest; target = q."""
+        noise = self._rng.uniform(-C.RESET_NOISE, C.RESET_NOISE, size=(len(ids), self.robot.num_dofs))
+        q = np.clip(np.asarray(self.robot.default_qpos) + noise, self.sim.lower, self.sim.upper)
+        self.sim.set_robot_state(ids, q)
+        self._targets[ids] = q
+
+    def _update_success(self, condition: np.ndarray) -> None:
+        """Spec 1.9: count consecutive steps; once the count reaches the hold length it stays (sticky)."""
+        count = self._success_count
+        if self.task.success_rule is SuccessRule.ANY:
+            self._success_count = np.maximum(count, condition.astype(np.int64) * C.SUCCESS_HOLD_STEPS)
+        else:
+            self._success_count = np.where(
+                condition, count + 1, np.where(count >= C.SUCCESS_HOLD_STEPS, count, 0)
+            )
+
+    @property
+    def success(self) -> np.ndarray:
+        return self._success_count >= C.SUCCESS_HOLD_STEPS
+
+    def proprio(self) -> np.ndarray:
+        """[2 (q - lower) / (upper - lower) - 1, 0.1 qdot], clipped to +-5 (spec 1.6)."""
+        lo, hi = self.sim.lower, self.sim.upper
+        q_scaled = 2.0 * (self.sim.q - lo) / (hi - lo) - 1.0
+        return np.clip(
+            np.concatenate([q_scaled, C.DOF_VELOCITY_SCALE * self.sim.qd], axis=1), -C.OBS_CLIP, C.OBS_CLIP
+        )
+
+    def _observation(self) -> TensorDictBase:
+        proprio = self.proprio()
+        state = np.clip(
+            np.concatenate([proprio, self.task.task_state(self.sim)], axis=1), -C.OBS_CLIP, C.OBS_CLIP
+        )
+        obs = {
+            "proprio": torch.as_tensor(proprio, dtype=torch.float32, device=self.device),
+            "state": torch.as_tensor(state, dtype=torch.float32, device=self.device),
+            "success": self._column(self.success, torch.bool),
+        }
+        if self._renderer is not None:
+            pixels = torch.from_numpy(self._renderer.pixels.copy()).permute(0, 3, 1, 2)
+            obs["pixels"] = pixels.to(self.device)
+        return TensorDict(obs, batch_size=self.batch_size, device=self.device)
+
+    def _column(self, values: np.ndarray, dtype: torch.dtype) -> torch.Tensor:
+        return torch.as_tensor(values, device=self.device).to(dtype).reshape(self.num_envs, 1)
+
+    # --- extras ---------------------------------------------------------------------------------------------
+    def render_camera(self, name: str = "overview", size: int = 224, env_index: int = 0) -> np.ndarray:
+        """(size, size, 3) uint8 picture of env ``env_index`` from camera ``name`` (galleries, debugging)."""
+        if mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, name) < 0:
+            cams = [self.model.camera(i).name for i in range(self.model.ncam)]
+            raise ValueError(f"unknown camera {name!r}; this scene has {cams}")
+        if not 0 <= env_index < self.num_envs:
+            raise ValueError(f"env_index {env_index} out of range [0, {self.num_envs})")
+        key = (name, size)
+        if key not in self._extra_renderers:
+            self._extra_renderers[key] = FrameRenderer(self.model, name, size)
+        out = np.empty((1, size, size, 3), dtype=np.uint8)
+        self._extra_renderers[key].render_rows(self.sim.render_state()[env_index : env_index + 1], out)
+        return out[0]
+
+    def close(self, *, raise_if_closed: bool = True) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        for renderer in self._extra_renderers.values():
+            renderer.close()
+        self._extra_renderers.clear()
+        super().close(raise_if_closed=raise_if_closed)

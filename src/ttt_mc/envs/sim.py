@@ -1,0 +1,155 @@
+"""Batched MuJoCo simulation of N copies of one scene (``mujoco.batch.Batch``), plus the read/write API tasks
+use.
+
+Physics for all envs runs in the env's own process (it is cheap: ~30 k env-steps/s per core); rendering is the
+expensive part and is done by :mod:`ttt_mc.envs.render` from the state this class exposes (qpos + mocap
+poses),
+either in-process or in worker processes. Per-env differences must therefore live in qpos or mocap poses, not
+in model fields, so that every renderer sees them.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from mujoco.batch import Batch
+
+from ttt_mc.envs import constants as C
+from ttt_mc.envs.robot import RobotDescription
+
+ARM_CONTACT_SENSOR_PREFIX = "arm_contact_"
+
+
+class BatchSim:
+    """N simulations of ``model`` with the robot described by ``robot``; arrays are (N, ...) float64 numpy."""
+
+    def __init__(
+        self, model: mujoco.MjModel, robot: RobotDescription, num_envs: int, nthread: int = 1
+    ) -> None:
+        self.model = model
+        self.robot = robot
+        self.num_envs = num_envs
+        self.batch = Batch(model, num_envs, nthread=nthread, persistent=True)
+        self._qpos = self.batch.bind("qpos")
+        self._qvel = self.batch.bind("qvel")
+        self._ctrl = self.batch.bind("ctrl")
+        self._mocap_pos = self.batch.bind("mocap_pos")
+        self._mocap_quat = self.batch.bind("mocap_quat")
+        self._site_xpos = self.batch.bind("site_xpos")
+        self._xpos = self.batch.bind("xpos")
+        self._xmat = self.batch.bind("xmat")
+        self._xquat = self.batch.bind("xquat")
+        self._sensordata = self.batch.bind("sensordata")
+        self._q_adr = np.array([self._joint(j).qposadr[0] for j in robot.joint_names])
+        self._dof_adr = np.array([self._joint(j).dofadr[0] for j in robot.joint_names])
+        self._act_ids = np.array([model.actuator(a).id for a in robot.actuator_names])
+        self._arm_sensor_adr = np.array(
+            [model.sensor(ARM_CONTACT_SENSOR_PREFIX + b).adr[0] for b in robot.arm_link_bodies]
+        )
+        self.lower = np.asarray(robot.lower)
+        self.upper = np.asarray(robot.upper)
+        self.batch.forward()
+
+    def _joint(self, name: str):
+        return self.model.joint(name)
+
+    # --- robot ----------------------------------------------------------------------------------------------
+    @property
+    def q(self) -> np.ndarray:
+        """Robot joint positions in DOF order, (N, D)."""
+        return self._qpos[:, self._q_adr]
+
+    @property
+    def qd(self) -> np.ndarray:
+        return self._qvel[:, self._dof_adr]
+
+    def set_robot_state(self, ids: np.ndarray, q: np.ndarray) -> None:
+        """Place the robot at ``q`` at rest and hold it there (drive target = q), for envs ``ids``."""
+        self._qpos[np.ix_(ids, self._q_adr)] = q
+        self._qvel[np.ix_(ids, self._dof_adr)] = 0.0
+        self.set_targets(ids, q)
+
+    def set_targets(self, ids: np.ndarray, targets: np.ndarray) -> None:
+        self._ctrl[np.ix_(ids, self._act_ids)] = targets
+
+    def arm_contact(self) -> np.ndarray:
+        """(N,) bool: some arm link touches something (base-floor excluded in the MJCF)."""
+        return (self._sensordata[:, self._arm_sensor_adr] > 0).any(axis=1)
+
+    # --- generic read access for tasks ----------------------------------------------------------------------
+    def site_pos(self, name: str) -> np.ndarray:
+        return self._site_xpos[:, self.model.site(name).id]
+
+    def body_pos(self, name: str) -> np.ndarray:
+        """Body frame origin (PixMC's rigid-body 'pos'), (N, 3)."""
+        return self._xpos[:, self.model.body(name).id]
+
+    def body_xmat(self, name: str) -> np.ndarray:
+        return self._xmat[:, self.model.body(name).id].reshape(-1, 3, 3)
+
+    def body_quat(self, name: str) -> np.ndarray:
+        """(N, 4) world orientation as MuJoCo (w, x, y, z)."""
+        return self._xquat[:, self.model.body(name).id]
+
+    def joint_qpos(self, name: str) -> np.ndarray:
+        j = self.model.joint(name)
+        return self._qpos[:, j.qposadr[0] : j.qposadr[0] + _qpos_width(j.type[0])]
+
+    def mocap_pos(self, name: str) -> np.ndarray:
+        return self._mocap_pos[:, self._mocap_id(name)]
+
+    # --- generic write access for task resets ---------------------------------------------------------------
+    def set_joint_qpos(self, name: str, ids: np.ndarray, value: np.ndarray) -> None:
+        j = self.model.joint(name)
+        a = j.qposadr[0]
+        self._qpos[ids, a : a + _qpos_width(j.type[0])] = value
+        d = j.dofadr[0]
+        self._qvel[ids, d : d + _dof_width(j.type[0])] = 0.0
+
+    def set_mocap_pos(self, name: str, ids: np.ndarray, pos: np.ndarray) -> None:
+        self._mocap_pos[ids, self._mocap_id(name)] = pos
+
+    def _mocap_id(self, name: str) -> int:
+        mocap_id = self.model.body(name).mocapid[0]
+        if mocap_id < 0:
+            raise ValueError(f"body {name!r} is not a mocap body")
+        return mocap_id
+
+    # --- stepping -------------------------------------------------------------------------------------------
+    def step(self, targets: np.ndarray) -> None:
+        """Hold drive targets (N, D) for one control step (SUBSTEPS physics steps); kinematics end current."""
+        self._ctrl[:, self._act_ids] = targets
+        self.batch.step(nstep=C.SUBSTEPS, stage=mujoco.mjtStage.mjSTAGE_VEL)
+
+    def forward(self, ids: np.ndarray) -> None:
+        """Recompute derived quantities of envs ``ids`` after their state was written (resets)."""
+        self.batch.forward(ids=[int(i) for i in ids], stage=mujoco.mjtStage.mjSTAGE_VEL)
+
+    def render_state(self) -> np.ndarray:
+        """(N, nq + 7 nmocap) rows: everything a renderer needs to reproduce each env's picture."""
+        n = self.num_envs
+        return np.concatenate(
+            [self._qpos, self._mocap_pos.reshape(n, -1), self._mocap_quat.reshape(n, -1)], axis=1
+        )
+
+
+def render_state_width(model: mujoco.MjModel) -> int:
+    return model.nq + 7 * model.nmocap
+
+
+def load_render_state(model: mujoco.MjModel, data: mujoco.MjData, row: np.ndarray) -> None:
+    """Write one ``render_state`` row into ``data``; compute what drawing needs (poses, cameras, lights)."""
+    nq, nm = model.nq, model.nmocap
+    data.qpos[:] = row[:nq]
+    data.mocap_pos[:] = row[nq : nq + 3 * nm].reshape(nm, 3)
+    data.mocap_quat[:] = row[nq + 3 * nm :].reshape(nm, 4)
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_camlight(model, data)
+
+
+def _qpos_width(joint_type: int) -> int:
+    return {mujoco.mjtJoint.mjJNT_FREE: 7, mujoco.mjtJoint.mjJNT_BALL: 4}.get(joint_type, 1)
+
+
+def _dof_width(joint_type: int) -> int:
+    return {mujoco.mjtJoint.mjJNT_FREE: 6, mujoco.mjtJoint.mjJNT_BALL: 3}.get(joint_type, 1)
