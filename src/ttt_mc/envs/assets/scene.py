@@ -22,6 +22,7 @@ def new_scene(name: str = "pixmc") -> mujoco.MjSpec:
     """An MjSpec holding the physics options, visual settings, floor and lights (no robot yet)."""
     spec = mujoco.MjSpec()
     spec.modelname = name
+    spec.compiler.degree = False  # every angle in these builders is in radians (joint ranges, eulers)
     spec.option.timestep = C.PHYSICS_DT
     spec.option.gravity = list(C.GRAVITY)
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
@@ -114,8 +115,8 @@ def compile_scene(spec: mujoco.MjSpec) -> mujoco.MjModel:
     return model
 
 
-OVERVIEW_POS = (-0.45, -0.95, 1.35)
-OVERVIEW_LOOKAT = (0.6, 0.0, 0.5)
+OVERVIEW_POS = (-0.1, -1.1, 1.25)
+OVERVIEW_LOOKAT = (0.65, 0.0, 0.5)
 
 
 def add_overview_camera(spec: mujoco.MjSpec, name: str = "overview") -> None:
