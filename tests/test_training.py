@@ -53,7 +53,7 @@ def test_mvp_trains_the_policy_and_leaves_the_encoder_unchanged(tmp_path):
     assert rows[-1]["frames"] == 2 * 2 * 8
     state = RunDir(tmp_path).load_checkpoint()
     assert_same(state["mae"], builtin_mae().state_dict())
-    log_std = state["actor"]["module.1.module.0.module.log_std"]
+    log_std = state["actor"]["module.1.module.log_std"]
     assert not torch.equal(log_std, torch.zeros_like(log_std)), "PPO moved the policy"
 
 
