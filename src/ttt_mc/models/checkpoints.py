@@ -40,6 +40,7 @@ BUILTIN_PATH = Path(__file__).resolve().parents[1] / "assets" / "mae_vit_tiny_na
 IGNORED_PREFIXES = ("head.", "fc_norm.", "pre_logits.")
 DECODER_PREFIXES = ("decoder_", "mask_token")
 WRAPPER_PREFIXES = {"module.model.": "mae-lite", "model.": "mae-lite", "module.": "mae"}
+CHECKPOINT_FILE_MODE = 0o644
 SINCOS_MATCH_ATOL = 2e-3  # fp16-saved sin-cos values still match
 
 
@@ -119,10 +120,13 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
         with torch.serialization.safe_globals([argparse.Namespace]):
             ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as err:
-        if "Weights only load failed" in str(err):
-            raise CheckpointError(f"{path}: holds objects other than tensors and containers") from err
+        global_name = re.search(r"Unsupported global: GLOBAL (\S+)", str(err))
+        if global_name:
+            raise CheckpointError(
+                f"{path}: holds a {global_name.group(1)} object, which tensors-only loading refuses"
+            ) from err
         raise CheckpointError(f"{path}: not a torch checkpoint ({err})") from err
-    except (RuntimeError, EOFError, ValueError, OSError) as err:
+    except Exception as err:  # a damaged file can fail anywhere inside the unpickler
         raise CheckpointError(f"{path}: not a torch checkpoint ({type(err).__name__}: {err})") from err
     if not isinstance(ckpt, dict):
         raise CheckpointError(f"{path}: expected a dict checkpoint, got {type(ckpt).__name__}")
@@ -267,6 +271,7 @@ def save_mae_checkpoint(
     try:
         with os.fdopen(fd, "wb") as f:
             torch.save({"model": state, **extra}, f)
+        os.chmod(tmp, CHECKPOINT_FILE_MODE)  # mkstemp creates 0600
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

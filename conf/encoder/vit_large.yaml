@@ -1,0 +1,5 @@
+# ViT-Large MAE encoder (sizes in ttt_mc.models.mae.SIZES). checkpoint: null (random init), a file path
+# (official MAE / MAE-Lite / MVP format).
+name: vit_large
+checkpoint: null
+img_size: 224

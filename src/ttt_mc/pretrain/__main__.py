@@ -1,0 +1,51 @@
+"""``python -m ttt_mc.pretrain``: MAE pre-training from the Hydra config ``conf/pretrain.yaml``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import hydra
+import torch
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from ttt_mc._paths import config_dir
+from ttt_mc.models import build_mae, save_mae_checkpoint
+from ttt_mc.pretrain.data import load_image_pool
+from ttt_mc.pretrain.train import PretrainSettings, pretrain
+
+EXPORT_DTYPES = {"float32": torch.float32, "float16": torch.float16, "bfloat16": torch.bfloat16}
+
+
+def run(cfg: DictConfig, out_dir: Path) -> None:
+    """Validate the inputs, then pre-train and report; callable without Hydra (tests, notebooks)."""
+    settings = PretrainSettings(**OmegaConf.to_container(cfg.train, resolve=True))
+    if cfg.export_dtype not in EXPORT_DTYPES:
+        raise ValueError(f"export_dtype must be one of {sorted(EXPORT_DTYPES)}, got {cfg.export_dtype!r}")
+    if cfg.threads is not None:
+        torch.set_num_threads(int(cfg.threads))
+    pool = load_image_pool(cfg.data.folder, cfg.encoder.img_size)
+    enc = cfg.encoder
+    mae = build_mae(enc.name, enc.checkpoint, img_size=enc.img_size).to(cfg.device)
+    config = OmegaConf.to_container(cfg, resolve=True)
+    result = pretrain(mae, pool, settings, out_dir, resume=cfg.resume, extra={"config": config})
+    if result.losses:
+        print(f"loss: first step {result.losses[0]:.4f}, last step {result.losses[-1]:.4f}")
+    print(f"checkpoint: {result.checkpoint}")
+    print(
+        f"throughput: {result.imgs_per_s:.1f} img/s (batch {settings.batch_size}, {len(pool)} source images)"
+    )
+    if cfg.export is not None:
+        meta = {"encoder": enc.name, "img_size": enc.img_size, "steps": settings.steps, "config": config}
+        path = save_mae_checkpoint(cfg.export, mae, dtype=EXPORT_DTYPES[cfg.export_dtype], meta=meta)
+        print(f"exported: {path} ({path.stat().st_size / 2**20:.1f} MiB)")
+
+
+@hydra.main(config_path=str(config_dir()), config_name="pretrain", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    out_dir = Path(cfg.out_dir) if cfg.out_dir is not None else Path(HydraConfig.get().runtime.output_dir)
+    run(cfg, out_dir)
+
+
+if __name__ == "__main__":
+    main()

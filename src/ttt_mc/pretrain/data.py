@@ -1,0 +1,177 @@
+"""Pre-training images: an ImageNet-style folder, or scikit-image's bundled natural photographs.
+
+The augmentation is MAE-Lite's: RandomResizedCrop (scale 0.08-1, ratio 3/4-4/3) and a horizontal flip,
+written in torch. Unfaithful detail: crops are resized bicubically with antialiasing, where MAE-Lite
+picks a random interpolation. The offline default has only a dozen photographs; random crops of them are
+drawn afresh for every sample, so the "data set" is an endless stream of crops of those photos.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from PIL import Image
+
+IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png")
+# Natural photographs only (no microscopy, text, synthetic or robot-like scenes); gray ones become RGB.
+SKIMAGE_PHOTOS = (
+    "astronaut",
+    "coffee",
+    "chelsea",
+    "rocket",
+    "hubble_deep_field",
+    "camera",
+    "coins",
+    "moon",
+    "grass",
+    "gravel",
+    "brick",
+    "clock",
+)
+CROP_SCALE = (0.08, 1.0)
+CROP_RATIO = (3 / 4, 4 / 3)
+# Sources are downscaled once so their short side is at most this many output sizes: even the smallest
+# crop (scale 0.08) then still covers about one output size, and cropping stays cheap.
+SOURCE_SHORT_SIDE_FACTOR = 4
+CROP_ATTEMPTS = 10
+
+
+def _to_chw_uint8(array: np.ndarray) -> torch.Tensor:
+    """HxW or HxWxC uint8 array -> (3, H, W) uint8 tensor (gray repeated, alpha dropped)."""
+    if array.ndim == 2:
+        array = np.repeat(array[:, :, None], 3, axis=2)
+    return (
+        torch.from_numpy(np.array(array[:, :, :3])).permute(2, 0, 1).contiguous()
+    )  # copy: PIL arrays are read-only
+
+
+def _resize(img: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
+    """Antialiased bicubic resize of a (3, H, W) uint8 image, back to uint8."""
+    out = F.interpolate(img[None].float(), size=size, mode="bicubic", antialias=True, align_corners=False)
+    return out[0].round().clamp(0, 255).to(torch.uint8)
+
+
+def _shrink(img: torch.Tensor, max_short_side: int) -> torch.Tensor:
+    """Downscale (3, H, W) uint8 so that min(H, W) <= max_short_side; never upscale."""
+    h, w = img.shape[1:]
+    factor = max_short_side / min(h, w)
+    if factor >= 1:
+        return img
+    return _resize(img, (max(1, round(h * factor)), max(1, round(w * factor))))
+
+
+class ImagePool:
+    """Indexable source images as (3, H, W) uint8; folder images are decoded lazily on access."""
+
+    def __init__(self, sources: Sequence[torch.Tensor | Path], max_short_side: int) -> None:
+        if not sources:
+            raise ValueError("an image pool needs at least one image")
+        self.max_short_side = max_short_side
+        self.sources = [s if isinstance(s, Path) else _shrink(s, max_short_side) for s in sources]
+
+    def __len__(self) -> int:
+        return len(self.sources)
+
+    def __getitem__(self, index: int) -> torch.Tensor:
+        source = self.sources[index]
+        if not isinstance(source, Path):
+            return source
+        with Image.open(source) as im:
+            return _shrink(_to_chw_uint8(np.asarray(im.convert("RGB"))), self.max_short_side)
+
+
+def skimage_photos() -> list[torch.Tensor]:
+    """scikit-image's bundled natural photographs (no download), plus both stereo motorcycle views."""
+    from skimage import data
+
+    photos = [_to_chw_uint8(getattr(data, name)()) for name in SKIMAGE_PHOTOS]
+    left, right, _disparity = data.stereo_motorcycle()
+    return [*photos, _to_chw_uint8(left), _to_chw_uint8(right)]
+
+
+def folder_images(folder: str | Path) -> list[Path]:
+    """All jpg/png files under ``folder`` (recursive, sorted); errors if missing or empty."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise FileNotFoundError(f"image folder not found: {folder}")
+    files = sorted(p for p in folder.rglob("*") if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file())
+    if not files:
+        raise ValueError(f"image folder {folder} has no {'/'.join(IMAGE_SUFFIXES)} files")
+    return files
+
+
+def load_image_pool(folder: str | Path | None, img_size: int) -> ImagePool:
+    """The pool for ``folder``, or the scikit-image photographs when ``folder`` is None."""
+    sources = skimage_photos() if folder is None else folder_images(folder)
+    return ImagePool(sources, max_short_side=SOURCE_SHORT_SIDE_FACTOR * img_size)
+
+
+def crop_box(
+    height: int, width: int, scale: Sequence[float], ratio: Sequence[float], generator: torch.Generator
+) -> tuple[int, int, int, int]:
+    """(top, left, h, w) of a RandomResizedCrop: random area fraction and log-uniform aspect ratio.
+
+    Falls back to the largest centred crop with a clamped aspect ratio after ``CROP_ATTEMPTS`` misses,
+    like torchvision.
+    """
+    area = height * width
+    log_ratio = (math.log(ratio[0]), math.log(ratio[1]))
+    for _ in range(CROP_ATTEMPTS):
+        u = torch.rand(3, generator=generator).tolist()
+        target_area = area * (scale[0] + (scale[1] - scale[0]) * u[0])
+        aspect = math.exp(log_ratio[0] + (log_ratio[1] - log_ratio[0]) * u[1])
+        w = round(math.sqrt(target_area * aspect))
+        h = round(math.sqrt(target_area / aspect))
+        if 0 < w <= width and 0 < h <= height:
+            top = int(torch.randint(0, height - h + 1, (1,), generator=generator))
+            left = int(torch.randint(0, width - w + 1, (1,), generator=generator))
+            return top, left, h, w
+    aspect = min(max(width / height, ratio[0]), ratio[1])
+    w, h = (width, round(width / aspect)) if width / height < aspect else (round(height * aspect), height)
+    return (height - h) // 2, (width - w) // 2, h, w
+
+
+def random_resized_crop(
+    img: torch.Tensor,
+    size: int,
+    generator: torch.Generator,
+    scale: Sequence[float] = CROP_SCALE,
+    ratio: Sequence[float] = CROP_RATIO,
+) -> torch.Tensor:
+    """One (3, size, size) uint8 RandomResizedCrop of a (3, H, W) uint8 image."""
+    top, left, h, w = crop_box(img.shape[1], img.shape[2], scale, ratio, generator)
+    return _resize(img[:, top : top + h, left : left + w], (size, size))
+
+
+def sample_batch(
+    pool: ImagePool,
+    batch_size: int,
+    size: int,
+    generator: torch.Generator,
+    scale: Sequence[float] = CROP_SCALE,
+    ratio: Sequence[float] = CROP_RATIO,
+) -> torch.Tensor:
+    """(batch_size, 3, size, size) uint8: random pool images, random resized crops, random h-flips."""
+    indices = torch.randint(0, len(pool), (batch_size,), generator=generator).tolist()
+    flips = (torch.rand(batch_size, generator=generator) < 0.5).tolist()
+    crops = []
+    for index, flip in zip(indices, flips, strict=True):
+        crop = random_resized_crop(pool[index], size, generator, scale, ratio)
+        crops.append(crop.flip(-1) if flip else crop)
+    return torch.stack(crops)
+
+
+def center_crops(pool: ImagePool, size: int, count: int) -> torch.Tensor:
+    """(count, 3, size, size) uint8 centred square crops of the first ``count`` pool images, for figures."""
+    crops = []
+    for index in range(min(count, len(pool))):
+        img = pool[index]
+        side = min(img.shape[1:])
+        top, left = (img.shape[1] - side) // 2, (img.shape[2] - side) // 2
+        crops.append(_resize(img[:, top : top + side, left : left + side], (size, size)))
+    return torch.stack(crops)

@@ -1,0 +1,197 @@
+"""MAE pre-training loop with MAE-Lite's recipe, periodic atomic checkpoints and exact resume.
+
+Recipe (MAE-Lite ``mae_lite_exp.py``): AdamW betas (0.9, 0.95), weight decay 0.05 except on norms,
+biases and the cls/mask tokens, linear warm-up then cosine decay to ``min_lr``, lr = ``base_lr`` x
+batch / 256, norm-pix loss, mask ratio 0.75. The loop counts optimiser steps, not epochs.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import torch
+from tqdm import tqdm
+
+from ttt_mc.models import MaskedAutoencoderViT, encoder_autocast, normalize_pixels, save_mae_checkpoint
+from ttt_mc.models.checkpoints import CheckpointError, load_checkpoint, read_checkpoint
+from ttt_mc.pretrain.data import CROP_RATIO, CROP_SCALE, ImagePool, sample_batch
+
+LR_REFERENCE_BATCH = 256
+NO_DECAY_NAMES = ("cls_token", "pos_embed", "mask_token", "decoder_pos_embed")
+RESUME_ENTRIES = ("optimizer", "step", "torch_rng", "data_rng")
+
+
+@dataclass
+class PretrainSettings:
+    """Hyper-parameters of one pre-training run; defaults are MAE-Lite's except the length."""
+
+    steps: int = 1000
+    batch_size: int = 256
+    base_lr: float = 1.5e-4
+    min_lr: float = 0.0
+    warmup_steps: int = 100
+    weight_decay: float = 0.05
+    betas: tuple[float, float] = (0.9, 0.95)
+    mask_ratio: float = 0.75
+    crop_scale: tuple[float, float] = CROP_SCALE
+    crop_ratio: tuple[float, float] = CROP_RATIO
+    bf16: bool = True
+    seed: int = 0
+    checkpoint_every: int = 200
+    log_every: int = 10
+
+    def __post_init__(self) -> None:
+        for name in ("steps", "batch_size", "checkpoint_every", "log_every"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)}")
+        if self.warmup_steps < 0 or self.base_lr <= 0:
+            raise ValueError(
+                f"need warmup_steps >= 0 and base_lr > 0, got {self.warmup_steps}, {self.base_lr}"
+            )
+        if not 0.0 <= self.mask_ratio < 1.0:
+            raise ValueError(f"mask_ratio must be in [0, 1), got {self.mask_ratio}")
+        self.betas = tuple(self.betas)
+        self.crop_scale = tuple(self.crop_scale)
+        self.crop_ratio = tuple(self.crop_ratio)
+
+    @property
+    def peak_lr(self) -> float:
+        return self.base_lr * self.batch_size / LR_REFERENCE_BATCH
+
+
+@dataclass
+class PretrainResult:
+    """Per-step losses of this invocation, the last checkpoint written and the measured throughput."""
+
+    losses: list[float] = field(default_factory=list)
+    checkpoint: Path | None = None
+    imgs_per_s: float = 0.0
+
+
+def lr_at(step: int, settings: PretrainSettings) -> float:
+    """Linear warm-up over ``warmup_steps``, then half-cosine from the peak lr to ``min_lr``."""
+    peak = settings.peak_lr
+    if step < settings.warmup_steps:
+        return peak * step / settings.warmup_steps
+    progress = (step - settings.warmup_steps) / max(1, settings.steps - settings.warmup_steps)
+    return settings.min_lr + (peak - settings.min_lr) * 0.5 * (1.0 + math.cos(math.pi * progress))
+
+
+def param_groups(model: torch.nn.Module, weight_decay: float) -> list[dict]:
+    """Two AdamW groups: decayed weight matrices; undecayed norms, biases, tokens and position embeddings."""
+    decay, no_decay = [], []
+    for name, param in model.named_parameters():
+        if not param.requires_grad:
+            continue
+        skip = param.ndim <= 1 or name.split(".")[-1] in NO_DECAY_NAMES
+        (no_decay if skip else decay).append(param)
+    return [{"params": decay, "weight_decay": weight_decay}, {"params": no_decay, "weight_decay": 0.0}]
+
+
+def make_optimizer(mae: MaskedAutoencoderViT, settings: PretrainSettings) -> torch.optim.AdamW:
+    return torch.optim.AdamW(
+        param_groups(mae, settings.weight_decay), lr=settings.peak_lr, betas=settings.betas
+    )
+
+
+def train_step(
+    mae: MaskedAutoencoderViT,
+    optimizer: torch.optim.Optimizer,
+    pixels: torch.Tensor,
+    mask_ratio: float,
+    bf16: bool,
+) -> float:
+    """One masked-reconstruction AdamW step on uint8 pixels; returns the (fp32) loss."""
+    imgs = normalize_pixels(pixels)
+    with encoder_autocast(imgs.device, enabled=bf16):
+        loss, _, _ = mae(imgs, mask_ratio)
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    optimizer.step()
+    return loss.item()
+
+
+def pretrain(
+    mae: MaskedAutoencoderViT,
+    pool: ImagePool,
+    settings: PretrainSettings,
+    out_dir: str | Path,
+    resume: str | Path | None = None,
+    extra: dict | None = None,
+) -> PretrainResult:
+    """Train ``mae`` in place for ``settings.steps`` steps (counting those done before a resume).
+
+    Checkpoints ``out_dir/checkpoint-{step:06d}.pth`` every ``checkpoint_every`` steps and at the end, in
+    the official MAE layout plus the optimiser and RNG states that make a resumed run continue exactly.
+    ``extra`` is stored alongside (e.g. the run configuration).
+    """
+    device = next(mae.parameters()).device
+    optimizer = make_optimizer(mae, settings)
+    data_rng = torch.Generator().manual_seed(settings.seed)
+    torch.manual_seed(settings.seed)
+    start = _resume(resume, mae, optimizer, data_rng) if resume is not None else 0
+    result = PretrainResult()
+    mae.train()
+    begin = time.perf_counter()
+    bar = tqdm(range(start, settings.steps), initial=start, total=settings.steps, desc="MAE pre-training")
+    for step in bar:
+        for group in optimizer.param_groups:
+            group["lr"] = lr_at(step, settings)
+        pixels = sample_batch(
+            pool,
+            settings.batch_size,
+            mae.encoder.img_size,
+            data_rng,
+            settings.crop_scale,
+            settings.crop_ratio,
+        )
+        result.losses.append(
+            train_step(mae, optimizer, pixels.to(device), settings.mask_ratio, settings.bf16)
+        )
+        done = step + 1
+        if done % settings.log_every == 0 or done == settings.steps:
+            rate = settings.batch_size * (done - start) / (time.perf_counter() - begin)
+            bar.set_postfix(loss=f"{result.losses[-1]:.4f}", img_s=f"{rate:.0f}")
+        if done % settings.checkpoint_every == 0 or done == settings.steps:
+            path = Path(out_dir) / f"checkpoint-{done:06d}.pth"
+            result.checkpoint = _save(path, mae, optimizer, done, data_rng, settings, extra)
+    elapsed = time.perf_counter() - begin
+    result.imgs_per_s = settings.batch_size * (settings.steps - start) / elapsed if elapsed > 0 else 0.0
+    return result
+
+
+def _save(
+    path: Path,
+    mae: MaskedAutoencoderViT,
+    optimizer: torch.optim.Optimizer,
+    step: int,
+    data_rng: torch.Generator,
+    settings: PretrainSettings,
+    extra: dict | None,
+) -> Path:
+    return save_mae_checkpoint(
+        path,
+        mae,
+        optimizer=optimizer.state_dict(),
+        step=step,
+        torch_rng=torch.get_rng_state(),
+        data_rng=data_rng.get_state(),
+        settings=asdict(settings),
+        **(extra or {}),
+    )
+
+
+def _resume(path: str | Path, mae: MaskedAutoencoderViT, optimizer: torch.optim.Optimizer, data_rng) -> int:
+    """Restore weights, optimiser and RNG states from a checkpoint written by :func:`pretrain`."""
+    load_checkpoint(mae, path, strict=True)
+    ckpt = read_checkpoint(path)
+    missing = [k for k in RESUME_ENTRIES if k not in ckpt]
+    if missing:
+        raise CheckpointError(f"{path}: not a pre-training checkpoint (no {', '.join(missing)} entries)")
+    optimizer.load_state_dict(ckpt["optimizer"])
+    torch.set_rng_state(ckpt["torch_rng"])
+    data_rng.set_state(ckpt["data_rng"])
+    return int(ckpt["step"])

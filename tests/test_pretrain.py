@@ -1,0 +1,199 @@
+"""Pre-training loop, data pipeline, decoder warm-up and reconstruction figures, on tiny models."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from PIL import Image
+
+from ttt_mc.models import CheckpointError, build_mae, save_mae_checkpoint
+from ttt_mc.pretrain import PretrainSettings, pretrain, reconstruction_grid, warmup_decoder
+from ttt_mc.pretrain.data import ImagePool, crop_box, load_image_pool, sample_batch
+from ttt_mc.pretrain.reconstruction import reconstruct
+
+TINY = dict(embed_dim=32, depth=2, num_heads=2, decoder_embed_dim=16, decoder_depth=1, decoder_num_heads=2)
+IMG = 32
+SRC = Path(__file__).resolve().parents[1] / "src"
+
+
+def tiny_mae(seed=0, **overrides):
+    torch.manual_seed(seed)
+    return build_mae("vit_tiny", img_size=IMG, patch_size=8, **{**TINY, **overrides})
+
+
+def smooth_images(count=4, size=96, seed=0):
+    """Low-frequency colour images: structured enough for a tiny MAE to learn something in a few steps."""
+    g = torch.Generator().manual_seed(seed)
+    coarse = torch.rand(count, 3, 4, 4, generator=g) * 255
+    up = torch.nn.functional.interpolate(coarse, size=(size, size), mode="bicubic", align_corners=False)
+    return [img.clamp(0, 255).to(torch.uint8) for img in up]
+
+
+def settings(**kw):
+    base = dict(steps=4, batch_size=8, base_lr=1e-2, warmup_steps=1, checkpoint_every=2, bf16=False)
+    return PretrainSettings(**{**base, **kw})
+
+
+def weights(model):
+    return {k: v.clone() for k, v in model.state_dict().items()}
+
+
+def test_tiny_pretraining_lowers_the_loss(tmp_path):
+    mae = tiny_mae()
+    result = pretrain(
+        mae,
+        ImagePool(smooth_images(), 128),
+        settings(steps=40, batch_size=16, base_lr=5e-2, warmup_steps=5, checkpoint_every=40),
+        tmp_path,
+    )
+    assert len(result.losses) == 40 and result.imgs_per_s > 0
+    assert np.mean(result.losses[-8:]) < 0.85 * np.mean(result.losses[:8])  # predicting 0 gives ~1
+    assert result.checkpoint == tmp_path / "checkpoint-000040.pth"
+
+
+def test_checkpoints_load_back_bit_exactly_and_resume_continues_exactly(tmp_path):
+    pool = ImagePool(smooth_images(), 128)
+    straight = tiny_mae()
+    pretrain(straight, pool, settings(), tmp_path / "a")
+    reloaded = build_mae(
+        "vit_tiny", tmp_path / "a" / "checkpoint-000004.pth", img_size=IMG, patch_size=8, **TINY
+    )
+    for key, value in straight.state_dict().items():
+        assert torch.equal(reloaded.state_dict()[key], value), key
+    resumed = tiny_mae(seed=123)  # different init: everything must come from the checkpoint
+    result = pretrain(
+        resumed, pool, settings(), tmp_path / "b", resume=tmp_path / "a" / "checkpoint-000002.pth"
+    )
+    assert len(result.losses) == 2
+    for key, value in straight.state_dict().items():
+        assert torch.equal(resumed.state_dict()[key], value), key
+
+
+def test_resume_errors_name_the_file_and_problem(tmp_path):
+    pool = ImagePool(smooth_images(1), 128)
+    wide = tmp_path / "wide.pth"
+    save_mae_checkpoint(wide, tiny_mae(embed_dim=48))
+    with pytest.raises(CheckpointError, match=r"wide\.pth: width 48 does not match"):
+        pretrain(tiny_mae(), pool, settings(), tmp_path, resume=wide)
+    weights_only = tmp_path / "weights_only.pth"
+    save_mae_checkpoint(weights_only, tiny_mae())
+    with pytest.raises(CheckpointError, match=r"weights_only\.pth: not a pre-training checkpoint"):
+        pretrain(tiny_mae(), pool, settings(), tmp_path, resume=weights_only)
+    corrupt = tmp_path / "corrupt.pth"
+    corrupt.write_bytes(b"\x80\x02garbage")
+    with pytest.raises(CheckpointError, match=r"corrupt\.pth: not a torch checkpoint"):
+        pretrain(tiny_mae(), pool, settings(), tmp_path, resume=corrupt)
+
+
+@pytest.mark.parametrize("field", ["steps", "batch_size", "checkpoint_every", "log_every"])
+def test_non_positive_counts_are_rejected(field):
+    with pytest.raises(ValueError, match=f"{field} must be a positive integer, got 0"):
+        settings(**{field: 0})
+
+
+def test_image_folder_errors_and_loading(tmp_path):
+    with pytest.raises(FileNotFoundError, match="nowhere"):
+        load_image_pool(tmp_path / "nowhere", IMG)
+    (tmp_path / "empty" / "sub").mkdir(parents=True)
+    with pytest.raises(ValueError, match="has no .jpg"):
+        load_image_pool(tmp_path / "empty", IMG)
+    folder = tmp_path / "imgs" / "class_a"
+    folder.mkdir(parents=True)
+    Image.fromarray(np.zeros((40, 50, 3), np.uint8)).save(folder / "a.png")
+    Image.fromarray(np.full((300, 200), 200, np.uint8)).save(folder / "b.JPG")
+    pool = load_image_pool(tmp_path / "imgs", IMG)
+    assert len(pool) == 2
+    assert pool[1].shape == (3, 4 * IMG * 300 // 200, 4 * IMG)  # gray -> RGB, short side shrunk to 4 x 32
+    batch = sample_batch(pool, 5, IMG, torch.Generator().manual_seed(0))
+    assert batch.shape == (5, 3, IMG, IMG) and batch.dtype == torch.uint8
+
+
+def test_random_resized_crop_boxes_respect_scale_and_ratio():
+    g = torch.Generator().manual_seed(0)
+    for _ in range(200):
+        top, left, h, w = crop_box(300, 400, (0.08, 1.0), (3 / 4, 4 / 3), g)
+        assert top >= 0 and top + h <= 300 and left >= 0 and left + w <= 400
+        assert 0.07 <= h * w / (300 * 400) <= 1.0
+        assert 3 / 4 - 0.05 <= w / h <= 4 / 3 + 0.05
+
+
+def test_default_pool_is_scikit_image_photographs():
+    pool = load_image_pool(None, IMG)
+    assert len(pool) >= 10
+    assert all(img.shape[0] == 3 and min(img.shape[1:]) <= 4 * IMG for img in pool.sources)
+
+
+def test_warmup_decoder_trains_only_the_decoder(tmp_path):
+    source = tiny_mae(seed=1)
+    pretrain(source, ImagePool(smooth_images(), 128), settings(steps=20, checkpoint_every=20), tmp_path)
+    encoder_only = tmp_path / "enc.pth"
+    state = {k: v for k, v in source.state_dict().items() if not k.startswith(("decoder_", "mask_token"))}
+    torch.save({"model": state}, encoder_only)
+    with pytest.warns(UserWarning, match="no decoder"):
+        mae = build_mae("vit_tiny", encoder_only, img_size=IMG, patch_size=8, **TINY)
+    before = weights(mae)
+    images = torch.stack(
+        [sample_batch(ImagePool(smooth_images(), 128), 1, IMG, torch.Generator())[0] for _ in range(16)]
+    )
+    with pytest.warns(UserWarning, match=r"enc\.pth has no decoder.*encoder frozen"):
+        losses = warmup_decoder(mae, images, steps=30, lr=3e-3, batch_size=8, bf16=False)
+    after = mae.state_dict()
+    assert all(torch.equal(before[k], after[k]) for k in state)
+    assert not torch.equal(before["decoder_pred.weight"], after["decoder_pred.weight"])
+    assert np.mean(losses[-5:]) < np.mean(losses[:5])
+
+
+def test_reconstruction_grid_png_and_panels(tmp_path):
+    mae = tiny_mae()
+    images = torch.stack(smooth_images(3, size=IMG))
+    panels = reconstruct(mae, images, seed=5)
+    assert torch.equal(panels["original"], images)
+    again = reconstruct(mae, images, seed=5)
+    assert all(torch.equal(panels[k], again[k]) for k in panels)  # same seed, same masks
+    original, masked = mae.patchify(images.float()), mae.patchify(panels["masked"].float())
+    visible = (masked == original).all(-1)  # patches the "masked" panel shows unchanged
+    assert visible.sum(1).tolist() == [4, 4, 4]  # int(16 * 0.25)
+    pasted = mae.patchify(panels["reconstruction + visible"].float())
+    assert torch.equal(pasted[visible], original[visible])
+    path = reconstruction_grid(mae, images, tmp_path / "grid.png", seed=5)
+    with Image.open(path) as im:
+        assert im.size[0] > im.size[1] > 0 and im.format == "PNG"
+
+
+@pytest.mark.slow
+def test_hydra_cli_runs_and_rejects_bad_folder(tmp_path):
+    env = {"PYTHONPATH": str(SRC), "PATH": "/usr/bin:/bin"}
+    common = [
+        sys.executable,
+        "-m",
+        "ttt_mc.pretrain",
+        "encoder.img_size=32",
+        "train.batch_size=4",
+        "train.warmup_steps=1",
+        "threads=1",
+        f"hydra.run.dir={tmp_path / 'hydra'}",
+    ]
+    ok = subprocess.run(
+        [
+            *common,
+            "train.steps=2",
+            f"out_dir={tmp_path / 'out'}",
+            f"export={tmp_path / 'final.pth'}",
+            "export_dtype=float16",
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert ok.returncode == 0, ok.stderr
+    assert "throughput:" in ok.stdout and (tmp_path / "out" / "checkpoint-000002.pth").is_file()
+    assert build_mae("vit_tiny", tmp_path / "final.pth", img_size=32).checkpoint_info.has_decoder
+    bad = subprocess.run(
+        [*common, f"data.folder={tmp_path / 'nowhere'}"], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert bad.returncode != 0 and "image folder not found" in bad.stderr
+    assert not (tmp_path / "hydra" / "checkpoint-000200.pth").exists()
