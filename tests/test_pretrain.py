@@ -197,3 +197,12 @@ def test_hydra_cli_runs_and_rejects_bad_folder(tmp_path):
     )
     assert bad.returncode != 0 and "image folder not found" in bad.stderr
     assert not (tmp_path / "hydra" / "checkpoint-000200.pth").exists()
+
+
+def test_visualize_cli_writes_builtin_reconstructions(tmp_path):
+    from ttt_mc.pretrain.visualize import main
+
+    out = tmp_path / "recon.png"
+    main(["--img-size", "32", "--num-images", "2", "--out", str(out)])
+    with Image.open(out) as im:
+        assert im.format == "PNG" and im.size[1] > 100

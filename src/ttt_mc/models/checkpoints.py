@@ -164,7 +164,7 @@ def load_checkpoint(
     ignored = sorted(k for k in state if k.startswith(skip))
     state = {k: v for k, v in state.items() if k not in ignored}
     _check_architecture(state, model, path, label)
-    resized = _resize_pos_embeds(state, model, encoder.grid_size)
+    resized = _resize_pos_embeds(state, encoder.grid_size, path)
     expected = set(model.state_dict())
     has_decoder = is_mae and any(_is_decoder_key(k) for k in state)
     if is_mae and not has_decoder:
@@ -219,7 +219,7 @@ def _check_architecture(state: dict, model: nn.Module, path: Path, label: str) -
             raise CheckpointError(f"{path}: {theirs} {what} do not match {label}'s {ours}")
 
 
-def _resize_pos_embeds(state: dict, model: nn.Module, grid_size: int) -> dict[str, tuple[int, int]]:
+def _resize_pos_embeds(state: dict, grid_size: int, path: Path) -> dict[str, tuple[int, int]]:
     """Resize ``pos_embed`` / ``decoder_pos_embed`` in ``state`` to ``grid_size``; returns old->new grids."""
     resized = {}
     for key in ("pos_embed", "decoder_pos_embed"):
@@ -228,7 +228,9 @@ def _resize_pos_embeds(state: dict, model: nn.Module, grid_size: int) -> dict[st
         old = state[key].float()
         old_grid = round((old.shape[1] - 1) ** 0.5)
         if old_grid**2 != old.shape[1] - 1:
-            raise CheckpointError(f"{key} with {old.shape[1]} tokens is not a cls token plus a square grid")
+            raise CheckpointError(
+                f"{path}: {key} has {old.shape[1]} tokens, not a cls token plus a square grid"
+            )
         state[key] = resize_pos_embed(old, grid_size)
         resized[key] = (old_grid, grid_size)
     return resized

@@ -27,6 +27,9 @@ def run(cfg: DictConfig, out_dir: Path) -> None:
     pool = load_image_pool(cfg.data.folder, cfg.encoder.img_size)
     enc = cfg.encoder
     mae = build_mae(enc.name, enc.checkpoint, img_size=enc.img_size).to(cfg.device)
+    if enc.checkpoint is not None:
+        info = mae.checkpoint_info
+        print(f"initialised from {info.path} ({info.format} format, decoder: {info.has_decoder})")
     config = OmegaConf.to_container(cfg, resolve=True)
     result = pretrain(mae, pool, settings, out_dir, resume=cfg.resume, extra={"config": config})
     if result.losses:

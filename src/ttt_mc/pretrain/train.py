@@ -126,7 +126,8 @@ def pretrain(
 
     Checkpoints ``out_dir/checkpoint-{step:06d}.pth`` every ``checkpoint_every`` steps and at the end, in
     the official MAE layout plus the optimiser and RNG states that make a resumed run continue exactly.
-    ``extra`` is stored alongside (e.g. the run configuration).
+    ``extra`` is stored alongside (e.g. the run configuration). Seeds torch's global RNG with
+    ``settings.seed``, because the masks are drawn from it.
     """
     device = next(mae.parameters()).device
     optimizer = make_optimizer(mae, settings)
@@ -184,7 +185,9 @@ def _save(
     )
 
 
-def _resume(path: str | Path, mae: MaskedAutoencoderViT, optimizer: torch.optim.Optimizer, data_rng) -> int:
+def _resume(
+    path: str | Path, mae: MaskedAutoencoderViT, optimizer: torch.optim.Optimizer, data_rng: torch.Generator
+) -> int:
     """Restore weights, optimiser and RNG states from a checkpoint written by :func:`pretrain`."""
     load_checkpoint(mae, path, strict=True)
     ckpt = read_checkpoint(path)
