@@ -40,6 +40,7 @@ BUILTIN_PATH = Path(__file__).resolve().parents[1] / "assets" / "mae_vit_tiny_na
 IGNORED_PREFIXES = ("head.", "fc_norm.", "pre_logits.")
 DECODER_PREFIXES = ("decoder_", "mask_token")
 WRAPPER_PREFIXES = {"module.model.": "mae-lite", "model.": "mae-lite", "module.": "mae"}
+CHECKPOINT_FILE_MODE = 0o644
 SINCOS_MATCH_ATOL = 2e-3  # fp16-saved sin-cos values still match
 
 
@@ -119,10 +120,13 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
         with torch.serialization.safe_globals([argparse.Namespace]):
             ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as err:
-        if "Weights only load failed" in str(err):
-            raise CheckpointError(f"{path}: holds objects other than tensors and containers") from err
+        global_name = re.search(r"Unsupported global: GLOBAL (\S+)", str(err))
+        if global_name:
+            raise CheckpointError(
+                f"{path}: holds a {global_name.group(1)} object, which tensors-only loading refuses"
+            ) from err
         raise CheckpointError(f"{path}: not a torch checkpoint ({err})") from err
-    except (RuntimeError, EOFError, ValueError, OSError) as err:
+    except Exception as err:  # a damaged file can fail anywhere inside the unpickler
         raise CheckpointError(f"{path}: not a torch checkpoint ({type(err).__name__}: {err})") from err
     if not isinstance(ckpt, dict):
         raise CheckpointError(f"{path}: expected a dict checkpoint, got {type(ckpt).__name__}")
@@ -160,7 +164,7 @@ def load_checkpoint(
     ignored = sorted(k for k in state if k.startswith(skip))
     state = {k: v for k, v in state.items() if k not in ignored}
     _check_architecture(state, model, path, label)
-    resized = _resize_pos_embeds(state, model, encoder.grid_size)
+    resized = _resize_pos_embeds(state, encoder.grid_size, path)
     expected = set(model.state_dict())
     has_decoder = is_mae and any(_is_decoder_key(k) for k in state)
     if is_mae and not has_decoder:
@@ -215,7 +219,7 @@ def _check_architecture(state: dict, model: nn.Module, path: Path, label: str) -
             raise CheckpointError(f"{path}: {theirs} {what} do not match {label}'s {ours}")
 
 
-def _resize_pos_embeds(state: dict, model: nn.Module, grid_size: int) -> dict[str, tuple[int, int]]:
+def _resize_pos_embeds(state: dict, grid_size: int, path: Path) -> dict[str, tuple[int, int]]:
     """Resize ``pos_embed`` / ``decoder_pos_embed`` in ``state`` to ``grid_size``; returns old->new grids."""
     resized = {}
     for key in ("pos_embed", "decoder_pos_embed"):
@@ -224,7 +228,9 @@ def _resize_pos_embeds(state: dict, model: nn.Module, grid_size: int) -> dict[st
         old = state[key].float()
         old_grid = round((old.shape[1] - 1) ** 0.5)
         if old_grid**2 != old.shape[1] - 1:
-            raise CheckpointError(f"{key} with {old.shape[1]} tokens is not a cls token plus a square grid")
+            raise CheckpointError(
+                f"{path}: {key} has {old.shape[1]} tokens, not a cls token plus a square grid"
+            )
         state[key] = resize_pos_embed(old, grid_size)
         resized[key] = (old_grid, grid_size)
     return resized
@@ -267,6 +273,7 @@ def save_mae_checkpoint(
     try:
         with os.fdopen(fd, "wb") as f:
             torch.save({"model": state, **extra}, f)
+        os.chmod(tmp, CHECKPOINT_FILE_MODE)  # mkstemp creates 0600
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
