@@ -15,6 +15,10 @@ from ttt_mc.envs.assets.spec_utils import ENV_CONAFFINITY, ENV_CONTYPE
 
 FLOOR_SQUARE_M = 0.5  # checker square size: a guess from the reference overview image
 FLOOR_RGB1, FLOOR_RGB2 = (0.45, 0.45, 0.45), (0.6, 0.6, 0.6)
+# A finite floor with coarse render quads: MuJoCo draws an infinite plane (size 0) or a fine grid spacing
+# (size[2]) as thousands of quads, which made llvmpipe 20x slower (13 ms vs 0.5 ms per 112 px frame).
+FLOOR_HALF_SIZE_M = 20.0
+FLOOR_GRID_M = 2.0
 RENDER_SLICES = 16  # capsule/cylinder/sphere tessellation (MuJoCo default 28): fewer triangles
 
 
@@ -61,7 +65,7 @@ def _add_floor(spec: mujoco.MjSpec) -> None:
     spec.worldbody.add_geom(
         name="floor",
         type=mujoco.mjtGeom.mjGEOM_PLANE,
-        size=[0, 0, 0.05],
+        size=[FLOOR_HALF_SIZE_M, FLOOR_HALF_SIZE_M, FLOOR_GRID_M],
         material="floor",
         contype=ENV_CONTYPE,
         conaffinity=ENV_CONAFFINITY,
