@@ -24,14 +24,31 @@ A new robot builder returns a ``RobotDescription`` (robot.py) and reuses ``asset
 from __future__ import annotations
 
 import os
+from typing import TYPE_CHECKING
 
-os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported anywhere below
+os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported anywhere in the package
 
-from ttt_mc.envs.factory import make_env  # noqa: E402
-from ttt_mc.envs.pixmc_env import PixMCEnv  # noqa: E402
 from ttt_mc.envs.robot import RobotDescription  # noqa: E402
-from ttt_mc.envs.tasks import TASKS  # noqa: E402
 
-TASK_NAMES: tuple[str, ...] = tuple(sorted(TASKS))
+if TYPE_CHECKING:
+    from ttt_mc.envs.factory import make_env
+    from ttt_mc.envs.pixmc_env import PixMCEnv
 
 __all__ = ["TASK_NAMES", "PixMCEnv", "RobotDescription", "make_env"]
+
+
+def __getattr__(name: str):
+    """Lazy exports: render workers import ``ttt_mc.envs.render`` without paying for torch/torchrl."""
+    if name == "make_env":
+        from ttt_mc.envs.factory import make_env
+
+        return make_env
+    if name == "PixMCEnv":
+        from ttt_mc.envs.pixmc_env import PixMCEnv
+
+        return PixMCEnv
+    if name == "TASK_NAMES":
+        from ttt_mc.envs.tasks import TASKS
+
+        return tuple(sorted(TASKS))
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
