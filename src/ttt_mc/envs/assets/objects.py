@@ -1,0 +1,259 @@
+"""Graspable objects for the Pick/Move tasks: the training cube, test-time object swaps and distractors.
+
+Everything is built from primitives (no meshes), with realistic sizes and masses. Each object is a free
+body whose origin is the centre of its bounding box, so "object position" means the same thing for every
+shape and a resting object's origin sits ``half_height`` above the table.
+
+The builders are robot-agnostic: the cube edge is a parameter (0.045 m Franka, 0.06 m Kuka), and the
+distractors are sized relative to it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+# --- Physical constants PixMC leaves at Isaac Gym defaults [unknown in the spec; chosen here] ---
+CUBE_RGBA = (0.0, 0.447, 0.741, 1.0)  # PixMC's cube colour
+OBJECT_DENSITY = 1000.0  # kg/m^3: Isaac Gym's AssetOptions default density -> 4.5 cm cube = 0.091 kg
+OBJECT_FRICTION = (1.0, 0.005, 0.0001)  # sliding (Isaac Gym default 1.0), torsional, rolling
+OBJECT_CONDIM = 4  # torsional friction, so a cube pinched by two fingertips does not spin freely
+FRANKA_CUBE_EDGE = 0.045
+KUKA_CUBE_EDGE = 0.06
+
+# --- Test-time objects (sizes/masses of the YCB items they stand in for) ---
+BOX_HALF = (0.03, 0.079, 0.105)  # cracker box, standing upright, thin side facing the robot
+BOX_MASS = 0.411
+CAN_RADIUS, CAN_HALF_HEIGHT, CAN_MASS = 0.033, 0.05, 0.349  # soup can, 6.6 cm x 10 cm
+MUG_RADIUS, MUG_HALF_HEIGHT, MUG_MASS = 0.037, 0.045, 0.118
+MUG_HANDLE_REACH, MUG_HANDLE_THICK = 0.03, 0.008
+BANANA_RADIUS, BANANA_ARC_RADIUS, BANANA_ARC_ANGLE, BANANA_SEGMENTS, BANANA_MASS = 0.018, 0.12, 1.5, 5, 0.066
+DISTRACTOR_SIZE_SCALE = 4.0 / 3.0  # "size" distractor edge: 6 cm next to the Franka cube
+DISTRACTOR_GREEN = (0.13, 0.62, 0.24, 1.0)
+
+OBJECT_KINDS = ("cube", "box", "can", "mug", "banana")
+DISTRACTOR_KINDS = ("color", "shape", "size")
+
+
+@dataclass(frozen=True)
+class ObjectShape:
+    """A free object: how to add its geoms to a body, and the footprint used for placement."""
+
+    kind: str
+    half_height: float  # resting origin height above the supporting surface
+    radius: float  # radius of a vertical cylinder that contains the object (for non-overlap sampling)
+    add_geoms: Callable[[mujoco.MjsBody, str], None]
+
+
+def _physics(geom: mujoco.MjsGeom, mass: float | None = None) -> mujoco.MjsGeom:
+    """Apply the shared contact settings; give the geom an explicit mass, or the shared density."""
+    geom.friction = OBJECT_FRICTION
+    geom.condim = OBJECT_CONDIM
+    if mass is None:
+        geom.density = OBJECT_DENSITY
+    else:
+        geom.mass = mass
+    return geom
+
+
+def _decoration(body: mujoco.MjsBody, name: str, **kw) -> None:
+    """A visual-only geom (no contacts, no mass), e.g. a label band or a lid."""
+    body.add_geom(name=name, contype=0, conaffinity=0, density=0.0, **kw)
+
+
+def _cube_geoms(edge: float, rgba: Sequence[float]) -> Callable[[mujoco.MjsBody, str], None]:
+    def add(body: mujoco.MjsBody, name: str) -> None:
+        h = edge / 2
+        _physics(
+            body.add_geom(name=f"{name}_cube", type=mujoco.mjtGeom.mjGEOM_BOX, size=(h, h, h), rgba=rgba)
+        )
+
+    return add
+
+
+def _sphere_geoms(radius: float, rgba: Sequence[float]) -> Callable[[mujoco.MjsBody, str], None]:
+    def add(body: mujoco.MjsBody, name: str) -> None:
+        geom = body.add_geom(
+            name=f"{name}_sphere", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=(radius, 0, 0), rgba=rgba
+        )
+        _physics(geom)
+
+    return add
+
+
+def _add_box(body: mujoco.MjsBody, name: str) -> None:
+    """Cracker-box-like cuboid: red box with a lighter label panel on the side facing the robot."""
+    geom = body.add_geom(
+        name=f"{name}_box", type=mujoco.mjtGeom.mjGEOM_BOX, size=BOX_HALF, rgba=(0.78, 0.12, 0.1, 1)
+    )
+    _physics(geom, BOX_MASS)
+    hx, hy, hz = BOX_HALF
+    label = {
+        "type": mujoco.mjtGeom.mjGEOM_BOX,
+        "size": (0.001, hy * 0.7, hz * 0.4),
+        "rgba": (0.95, 0.85, 0.3, 1),
+    }
+    _decoration(body, f"{name}_box_label", pos=(hx, 0, hz * 0.2), **label)
+
+
+def _add_can(body: mujoco.MjsBody, name: str) -> None:
+    """Soup-can-like cylinder with a grey lid."""
+    size = (CAN_RADIUS, CAN_HALF_HEIGHT, 0)
+    _physics(
+        body.add_geom(
+            name=f"{name}_can", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=size, rgba=(0.75, 0.1, 0.12, 1)
+        ),
+        CAN_MASS,
+    )
+    lid = {
+        "type": mujoco.mjtGeom.mjGEOM_CYLINDER,
+        "size": (CAN_RADIUS * 0.97, 0.002, 0),
+        "rgba": (0.7, 0.7, 0.72, 1),
+    }
+    _decoration(body, f"{name}_can_lid", pos=(0, 0, CAN_HALF_HEIGHT), **lid)
+
+
+def _add_mug(body: mujoco.MjsBody, name: str) -> None:
+    """Mug: a solid cylinder (dark disc on top for the opening) and a C-shaped handle of three boxes on +y."""
+    rgba = (0.85, 0.2, 0.15, 1)
+    cyl = body.add_geom(
+        name=f"{name}_mug",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=(MUG_RADIUS, MUG_HALF_HEIGHT, 0),
+        rgba=rgba,
+    )
+    _physics(cyl, MUG_MASS * 0.85)
+    t, reach = MUG_HANDLE_THICK / 2, MUG_HANDLE_REACH
+    arm_y = MUG_RADIUS + reach / 2
+    parts = (
+        ("handle_top", (0, arm_y, MUG_HALF_HEIGHT * 0.6), (t, reach / 2, t)),
+        ("handle_bottom", (0, arm_y, -MUG_HALF_HEIGHT * 0.6), (t, reach / 2, t)),
+        ("handle_grip", (0, MUG_RADIUS + reach - t, 0), (t, t, MUG_HALF_HEIGHT * 0.6 + t)),
+    )
+    for part, pos, half in parts:
+        geom = body.add_geom(
+            name=f"{name}_mug_{part}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=pos, size=half, rgba=rgba
+        )
+        _physics(geom, MUG_MASS * 0.05)
+    opening = {
+        "type": mujoco.mjtGeom.mjGEOM_CYLINDER,
+        "size": (MUG_RADIUS * 0.85, 0.001, 0),
+        "rgba": (0.2, 0.05, 0.04, 1),
+    }
+    _decoration(body, f"{name}_mug_opening", pos=(0, 0, MUG_HALF_HEIGHT), **opening)
+
+
+def _banana_points() -> np.ndarray:
+    """Capsule joint points along a flat arc, shifted so their bounding box is centred on the origin."""
+    angles = np.linspace(-BANANA_ARC_ANGLE / 2, BANANA_ARC_ANGLE / 2, BANANA_SEGMENTS + 1)
+    pts = np.stack(
+        [BANANA_ARC_RADIUS * np.cos(angles), BANANA_ARC_RADIUS * np.sin(angles), np.zeros_like(angles)], 1
+    )
+    return pts - (pts.min(0) + pts.max(0)) / 2
+
+
+def _add_banana(body: mujoco.MjsBody, name: str) -> None:
+    """Banana lying flat: a chain of capsules along a circular arc, tips darker."""
+    pts = _banana_points()
+    for i, (a, b) in enumerate(zip(pts[:-1], pts[1:], strict=True)):
+        tip = i in (0, BANANA_SEGMENTS - 1)
+        geom = body.add_geom(
+            name=f"{name}_banana{i}",
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            fromto=(*a, *b),
+            size=(BANANA_RADIUS * (0.8 if tip else 1.0), 0, 0),
+            rgba=(0.55, 0.45, 0.1, 1) if tip else (0.95, 0.82, 0.2, 1),
+        )
+        _physics(geom, BANANA_MASS / BANANA_SEGMENTS)
+
+
+def _banana_radius() -> float:
+    return float(np.linalg.norm(_banana_points()[:, :2], axis=1).max()) + BANANA_RADIUS
+
+
+def cube_shape(edge: float, rgba: Sequence[float] = CUBE_RGBA) -> ObjectShape:
+    """A cube of edge ``edge`` (the PixMC training object with the default colour)."""
+    return ObjectShape("cube", edge / 2, edge / math.sqrt(2), _cube_geoms(edge, rgba))
+
+
+def target_shape(kind: str | None, cube_edge: float) -> ObjectShape:
+    """The object to pick: the training cube (``None`` or ``"cube"``) or a test-time stand-in."""
+    if kind is None or kind == "cube":
+        return cube_shape(cube_edge)
+    shapes = {
+        "box": lambda: ObjectShape("box", BOX_HALF[2], math.hypot(*BOX_HALF[:2]), _add_box),
+        "can": lambda: ObjectShape("can", CAN_HALF_HEIGHT, CAN_RADIUS, _add_can),
+        "mug": lambda: ObjectShape("mug", MUG_HALF_HEIGHT, MUG_RADIUS + MUG_HANDLE_REACH, _add_mug),
+        "banana": lambda: ObjectShape("banana", BANANA_RADIUS, _banana_radius(), _add_banana),
+    }
+    if kind not in shapes:
+        raise ValueError(f"unknown object {kind!r}; expected one of {(None, *OBJECT_KINDS)}")
+    return shapes[kind]()
+
+
+def distractor_shape(kind: str, cube_edge: float) -> ObjectShape:
+    """A distractor that differs from the training cube in exactly one attribute: colour, shape or size."""
+    if kind == "color":
+        return cube_shape(cube_edge, DISTRACTOR_GREEN)
+    if kind == "shape":
+        return ObjectShape("sphere", cube_edge / 2, cube_edge / 2, _sphere_geoms(cube_edge / 2, CUBE_RGBA))
+    if kind == "size":
+        return cube_shape(cube_edge * DISTRACTOR_SIZE_SCALE)
+    raise ValueError(f"unknown distractor {kind!r}; expected one of {(None, *DISTRACTOR_KINDS)}")
+
+
+def add_free_object(spec: mujoco.MjSpec, name: str, shape: ObjectShape, pos: Sequence[float]) -> None:
+    """Add ``shape`` as a free top-level body ``name`` (free joint ``<name>_joint``) at ``pos``."""
+    body = spec.worldbody.add_body(name=name, pos=pos)
+    body.add_freejoint(name=f"{name}_joint")
+    shape.add_geoms(body, name)
+
+
+def sample_separated_xy(
+    rng: np.random.Generator,
+    center: Sequence[float],
+    delta: Sequence[float],
+    radii: Sequence[float],
+    clearance: float = 0.02,
+    max_tries: int = 1000,
+) -> np.ndarray:
+    """Sample one xy per radius, uniform in ``center +- delta``, with footprints at least ``clearance`` apart.
+
+    Objects are placed in order; each is rejection-sampled against those already placed.
+    """
+    center, delta = np.asarray(center, float), np.asarray(delta, float)
+    placed: list[np.ndarray] = []
+    for i, r in enumerate(radii):
+        for _ in range(max_tries):
+            xy = center + rng.uniform(-delta, delta)
+            if all(np.linalg.norm(xy - p) >= r + radii[j] + clearance for j, p in enumerate(placed)):
+                placed.append(xy)
+                break
+        else:
+            raise RuntimeError(
+                f"could not place object {i} (radius {r}) without overlap in {max_tries} tries"
+            )
+    return np.stack(placed)
+
+
+@dataclass(frozen=True)
+class FreeJointAddress:
+    """Where a free body's pose and velocity live in qpos/qvel."""
+
+    qpos: int
+    dof: int
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel, body_name: str) -> FreeJointAddress:
+        joint = model.joint(f"{body_name}_joint")
+        return cls(int(joint.qposadr[0]), int(joint.dofadr[0]))
+
+
+def place_free_object(data: mujoco.MjData, addr: FreeJointAddress, pos: Sequence[float]) -> None:
+    """Put a free body at ``pos`` with identity orientation and zero velocity (PixMC's post-#9 reset)."""
+    data.qpos[addr.qpos : addr.qpos + 7] = (*pos, 1.0, 0.0, 0.0, 0.0)
+    data.qvel[addr.dof : addr.dof + 6] = 0.0
