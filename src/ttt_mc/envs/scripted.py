@@ -1,0 +1,284 @@
+"""Scripted controllers that solve the PixMC tasks from the oracle state, to show each task is solvable.
+
+The core is :class:`DifferentialIK`: damped least squares on the arm joints that moves a grasp point (the mean
+of some robot sites, by default the fingertip grasp points) to a position and, optionally, the hand to an
+orientation. It uses ``mujoco.mj_jacSite``/``mj_jacBody`` on a private ``MjData`` into which the robot's joint
+positions are written (kinematics only), so it needs nothing but the env's model and the joint positions,
+which the oracle state carries (scaled) in its proprio prefix.
+
+A joint change ``dq`` becomes PixMC's delta-target action by aiming the drive target at ``q + LEAD * dq``: the
+PD drive (kp 400, kd 80) lags by about kd/kp = 0.2 s, so a target only ``dq`` ahead would make the arm crawl.
+The env integrates the target from its previous value, so :class:`TargetMirror` replays that integration.
+
+Everything robot-specific comes from a :class:`~ttt_mc.envs.robot.RobotDescription` and the body carrying the
+wrist camera (the "hand", whose local +z is the approach direction for both robots), so :class:`ReachPolicy`
+also drives the Kuka arm. The grasping state machines open and close a parallel gripper: Franka only.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+from ttt_mc.envs import constants as C
+from ttt_mc.envs.robot import RobotDescription
+
+NUM_ARM_JOINTS = 7  # Franka and iiwa7 both list their 7 arm joints first
+IK_DAMPING = 0.05  # DLS damping: bounds the step near singularities
+ROT_WEIGHT = 0.3  # metres per radian when orientation and position errors are solved together
+NULLSPACE_GAIN = 0.1  # pull towards a preferred posture in the Jacobian's null space
+# Franka's usual "ready" pose (elbow up, hand pointing down along the base's +x): the posture the grasping
+# policies prefer, so the elbow stays clear of the table. PixMC's default pose points the hand sideways.
+FRANKA_READY_POSTURE = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
+MAX_CART_STEP = 0.02  # metres: the position error used per step is clipped to this (a speed limit)
+LEAD = 6.0  # drive target = q + LEAD * dq, compensating the PD drive's lag (see module docstring)
+
+APPROACH_HEIGHT = 0.1  # pre-grasp point above the object
+PRE_PULL_DISTANCE = 0.1  # pre-grasp point in front of the drawer handle
+AT_TARGET = 0.012  # metres: close enough to move to the next phase
+ALIGNED = 0.15  # radians: hand orientation close enough to descend
+CLOSE_STEPS = 15  # control steps with the gripper closing before lifting (0.04 m at 0.0125 m/step + squeeze)
+LOST_GRASP = 0.06  # metres between grasp point and object that means the object was dropped
+GRIP_OPEN, GRIP_CLOSE = 1.0, -1.0
+
+
+def _unit(v: Sequence[float]) -> np.ndarray:
+    v = np.asarray(v, float)
+    return v / np.linalg.norm(v)
+
+
+def frame(approach: Sequence[float], closing: Sequence[float]) -> np.ndarray:
+    """Hand rotation matrix whose local z is ``approach`` and local y is ``closing`` (the finger axis)."""
+    z, y = _unit(approach), _unit(closing)
+    return np.stack([np.cross(y, z), y, z], axis=1)
+
+
+def rotation_error(current: np.ndarray, desired: np.ndarray) -> np.ndarray:
+    """World-frame rotation vector taking ``current`` to ``desired`` (both 3x3)."""
+    q_cur, q_des, err = np.zeros(4), np.zeros(4), np.zeros(3)
+    mujoco.mju_mat2Quat(q_cur, current.ravel())
+    mujoco.mju_mat2Quat(q_des, desired.ravel())
+    mujoco.mju_subQuat(err, q_des, q_cur)  # q_des = q_cur * exp(err): err is in the current frame
+    return current @ err
+
+
+def closest_frame(
+    current: np.ndarray, approach: Sequence[float], closings: Sequence[Sequence[float]]
+) -> np.ndarray:
+    """Of the frames ``frame(approach, +-c)`` for each candidate finger axis ``c``, the one nearest ``current``.
+
+    A parallel gripper is symmetric under a half turn about its approach axis (and a cube under quarter turns),
+    so several hand orientations grasp equally well; the nearest one avoids needless wrist spins.
+    """
+    options = [frame(approach, sign * np.asarray(c, float)) for c in closings for sign in (1.0, -1.0)]
+    return min(options, key=lambda r: np.linalg.norm(rotation_error(current, r)))
+
+
+def unscale_q(q_scaled: np.ndarray, robot: RobotDescription) -> np.ndarray:
+    """Invert the proprio scaling ``2 (q - lower) / (upper - lower) - 1`` (spec 1.6)."""
+    lower, upper = np.asarray(robot.lower), np.asarray(robot.upper)
+    return lower + (np.asarray(q_scaled, float) + 1.0) * (upper - lower) / 2.0
+
+
+class DifferentialIK:
+    """Damped-least-squares IK for a grasp point and a hand orientation on the arm joints of a robot."""
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        robot: RobotDescription,
+        sites: Sequence[str] | None = None,
+        posture: Sequence[float] | None = None,
+    ) -> None:
+        self.model = model
+        self.robot = robot
+        self.site_ids = [model.site(s).id for s in (sites or robot.fingertip_sites)]
+        self.hand_id = int(model.cam_bodyid[model.camera(robot.camera).id])
+        joints = [model.joint(j) for j in robot.joint_names]
+        self.qpos_adr = np.array([int(j.qposadr[0]) for j in joints])
+        self.arm_dofs = np.array([int(j.dofadr[0]) for j in joints[:NUM_ARM_JOINTS]])
+        self.posture = np.asarray(posture if posture is not None else robot.default_qpos[:NUM_ARM_JOINTS])
+        self._data = mujoco.MjData(model)
+        self._jp, self._jr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+
+    def load(self, q: np.ndarray) -> None:
+        """Pose the private copy at robot joint positions ``q`` (DOF order) and compute the kinematics."""
+        self._data.qpos[self.qpos_adr] = q
+        mujoco.mj_kinematics(self.model, self._data)
+        mujoco.mj_comPos(self.model, self._data)
+
+    def grasp_point(self) -> np.ndarray:
+        """Mean of the IK sites at the loaded pose."""
+        return self._data.site_xpos[self.site_ids].mean(axis=0)
+
+    def hand_rotation(self) -> np.ndarray:
+        return self._data.xmat[self.hand_id].reshape(3, 3).copy()
+
+    def _jacobian(self, with_rotation: bool) -> np.ndarray:
+        jp = np.zeros((3, self.arm_dofs.size))
+        for sid in self.site_ids:
+            mujoco.mj_jacSite(self.model, self._data, self._jp, None, sid)
+            jp += self._jp[:, self.arm_dofs] / len(self.site_ids)
+        if not with_rotation:
+            return jp
+        mujoco.mj_jacBody(self.model, self._data, None, self._jr, self.hand_id)
+        return np.vstack([jp, ROT_WEIGHT * self._jr[:, self.arm_dofs]])
+
+    def delta_q(self, q: np.ndarray, pos: np.ndarray, rot: np.ndarray | None = None) -> np.ndarray:
+        """Arm joint change moving the grasp point towards ``pos`` (and the hand towards ``rot``) from ``q``."""
+        self.load(q)
+        err = np.asarray(pos, float) - self.grasp_point()
+        norm = np.linalg.norm(err)
+        if norm > MAX_CART_STEP:
+            err *= MAX_CART_STEP / norm
+        if rot is not None:
+            err = np.concatenate([err, ROT_WEIGHT * rotation_error(self.hand_rotation(), rot)])
+        jac = self._jacobian(rot is not None)
+        pinv = jac.T @ np.linalg.inv(jac @ jac.T + IK_DAMPING**2 * np.eye(jac.shape[0]))
+        null = (np.eye(self.arm_dofs.size) - pinv @ jac) @ (
+            NULLSPACE_GAIN * (self.posture - q[:NUM_ARM_JOINTS])
+        )
+        return pinv @ err + null
+
+
+class TargetMirror:
+    """The env's drive target, replayed from the actions (``target += speed * dt * scale * a``, clamped)."""
+
+    def __init__(self, robot: RobotDescription, q0: np.ndarray) -> None:
+        self.lower, self.upper = np.asarray(robot.lower), np.asarray(robot.upper)
+        self.per_unit = np.asarray(robot.speed_scale) * C.CONTROL_DT * C.ACTION_SCALE
+        self.target = np.clip(np.asarray(q0, float), self.lower, self.upper)
+
+    def action_towards(self, desired: np.ndarray, dofs: slice) -> np.ndarray:
+        """Action (zeros outside ``dofs``) moving the target towards ``desired`` on ``dofs``."""
+        act = np.zeros_like(self.target)
+        act[dofs] = (desired - self.target[dofs]) / self.per_unit[dofs]
+        return np.clip(act, -C.ACTION_CLIP, C.ACTION_CLIP)
+
+    def apply(self, action: np.ndarray) -> None:
+        clipped = np.clip(action, -C.ACTION_CLIP, C.ACTION_CLIP)
+        self.target = np.clip(self.target + self.per_unit * clipped, self.lower, self.upper)
+
+
+class _ArmPolicy:
+    """Shared plumbing: joint positions from the oracle state, IK towards a pose, a gripper command."""
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        robot: RobotDescription,
+        sites: Sequence[str] | None = None,
+        posture: Sequence[float] | None = None,
+    ) -> None:
+        self.robot = robot
+        self.ik = DifferentialIK(model, robot, sites, posture)
+        self.mirror: TargetMirror | None = None
+
+    def reset(self) -> None:
+        self.mirror = None
+
+    def _act(self, state: np.ndarray, pos: np.ndarray, rot: np.ndarray | None, grip: float) -> np.ndarray:
+        q = unscale_q(state[: self.robot.num_dofs], self.robot)
+        if self.mirror is None:  # first step of an episode: the env set its target to the reset q
+            self.mirror = TargetMirror(self.robot, q)
+        arm = slice(0, NUM_ARM_JOINTS)
+        act = self.mirror.action_towards(q[arm] + LEAD * self.ik.delta_q(q, pos, rot), arm)
+        act[NUM_ARM_JOINTS:] = grip
+        self.mirror.apply(act)
+        return act
+
+    def hand_rotation(self, state: np.ndarray) -> np.ndarray:
+        self.ik.load(unscale_q(state[: self.robot.num_dofs], self.robot))
+        return self.ik.hand_rotation()
+
+
+class ReachPolicy(_ArmPolicy):
+    """Move the grasp point onto the goal; orientation is left free. Works for any arm."""
+
+    def __init__(self, model: mujoco.MjModel, robot: RobotDescription, goal_slice: slice, sites=None) -> None:
+        super().__init__(model, robot, sites)
+        self.goal_slice = goal_slice
+
+    def __call__(self, state: np.ndarray) -> np.ndarray:
+        return self._act(state, state[self.goal_slice], None, 0.0)
+
+
+class Phase(enum.Enum):
+    APPROACH = "approach"
+    DESCEND = "descend"
+    CLOSE = "close"
+    CARRY = "carry"
+
+
+class _GraspPolicy(_ArmPolicy):
+    """Approach a pre-grasp point, move in, close the gripper, then carry: the shared state machine."""
+
+    def reset(self) -> None:
+        super().reset()
+        self.phase, self.rot, self.closing_steps = Phase.APPROACH, None, 0
+
+    def _step_phase(self, state: np.ndarray, grasp: np.ndarray, pre: np.ndarray) -> None:
+        self.ik.load(unscale_q(state[: self.robot.num_dofs], self.robot))
+        here = self.ik.grasp_point()
+        aligned = np.linalg.norm(rotation_error(self.ik.hand_rotation(), self.rot)) < ALIGNED
+        if self.phase is Phase.APPROACH and aligned and np.linalg.norm(here - pre) < AT_TARGET:
+            self.phase = Phase.DESCEND
+        elif self.phase is Phase.DESCEND and np.linalg.norm(here - grasp) < AT_TARGET:
+            self.phase, self.closing_steps = Phase.CLOSE, 0
+        elif self.phase is Phase.CLOSE:
+            self.closing_steps += 1
+            if self.closing_steps >= CLOSE_STEPS:
+                self.phase = Phase.CARRY
+        elif self.phase is Phase.CARRY and np.linalg.norm(here - grasp) > LOST_GRASP:
+            self.phase = Phase.APPROACH
+
+    def _grasp_act(
+        self, state: np.ndarray, grasp: np.ndarray, pre: np.ndarray, carry_to: np.ndarray
+    ) -> np.ndarray:
+        self._step_phase(state, grasp, pre)
+        pos, grip = {
+            Phase.APPROACH: (pre, GRIP_OPEN),
+            Phase.DESCEND: (grasp, GRIP_OPEN),
+            Phase.CLOSE: (grasp, GRIP_CLOSE),
+            Phase.CARRY: (carry_to, GRIP_CLOSE),
+        }[self.phase]
+        return self._act(state, pos, self.rot, grip)
+
+
+class PickPlacePolicy(_GraspPolicy):
+    """Top-down grasp of the object, then carry it so that its centre reaches a destination.
+
+    ``destination(state)`` gives the place point: a height above the grasp point (FrankaPick) or the goal
+    sphere (FrankaMove).
+    """
+
+    def __init__(self, model, robot, object_slice: slice, destination) -> None:
+        super().__init__(model, robot, posture=FRANKA_READY_POSTURE)
+        self.object_slice, self.destination = object_slice, destination
+
+    def __call__(self, state: np.ndarray) -> np.ndarray:
+        obj = state[self.object_slice]
+        if self.rot is None:
+            self.rot = closest_frame(self.hand_rotation(state), (0, 0, -1), [(1, 0, 0), (0, 1, 0)])
+        self.ik.load(unscale_q(state[: self.robot.num_dofs], self.robot))
+        here = self.ik.grasp_point()
+        carry_to = here + (self.destination(state) - obj)  # moves the object, wherever it sits in the grasp
+        return self._grasp_act(state, obj, obj + (0.0, 0.0, APPROACH_HEIGHT), carry_to)
+
+
+class DrawerPolicy(_GraspPolicy):
+    """Grasp the drawer handle from the front (fingers closing vertically), then pull it open along +x."""
+
+    def __init__(self, model, robot, handle_slice: slice, pull: float = 0.45) -> None:
+        super().__init__(model, robot, posture=FRANKA_READY_POSTURE)
+        self.handle_slice, self.pull = handle_slice, pull
+
+    def __call__(self, state: np.ndarray) -> np.ndarray:
+        handle = state[self.handle_slice]
+        if self.rot is None:
+            self.rot = closest_frame(self.hand_rotation(state), (-1, 0, 0), [(0, 0, 1)])
+        pull_to = handle + (MAX_CART_STEP * 2, 0.0, 0.0)  # keep pulling; the drawer stops at its limit
+        return self._grasp_act(state, handle, handle + (PRE_PULL_DISTANCE, 0.0, 0.0), pull_to)
