@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from ttt_mc.envs.assets import cabinet
+from ttt_mc.envs.assets import cabinet, objects
 
 
 @pytest.fixture(scope="module")
@@ -47,11 +47,20 @@ def test_drawer_joint_parameters(cabinet_model: mujoco.MjModel) -> None:
     assert cabinet_model.nq == 1 + 7 * cabinet.NUM_PROPS  # only the top drawer moves
 
 
+def _place_cabinet(model: mujoco.MjModel, data: mujoco.MjData, pos: np.ndarray) -> None:
+    """What the task reset does: move the mocap root, close the drawer, put the props into it."""
+    data.mocap_pos[model.body(cabinet.NAMES.body).mocapid[0]] = pos
+    data.qpos[model.joint(cabinet.DRAWER_JOINT).qposadr[0]] = 0.0
+    for name, prop_pos in zip(cabinet.NAMES.props, cabinet.prop_positions(pos), strict=True):
+        adr = model.joint(f"{name}_joint").qposadr[0]
+        data.qpos[adr : adr + 7] = objects.free_pose(prop_pos)
+    mujoco.mj_forward(model, data)
+
+
 def test_props_have_the_spec_mass_and_rest_in_the_drawer(cabinet_model: mujoco.MjModel) -> None:
     data = mujoco.MjData(cabinet_model)
-    idx = cabinet.CabinetIndices.from_model(cabinet_model)
     pos = np.array([0.1, -0.05, 0.42])
-    cabinet.reset_cabinet(data, idx, pos)
+    _place_cabinet(cabinet_model, data, pos)
     for _ in range(120):
         mujoco.mj_step(cabinet_model, data)
     for name, expected in zip(cabinet.NAMES.props, cabinet.prop_positions(pos), strict=True):
@@ -61,32 +70,24 @@ def test_props_have_the_spec_mass_and_rest_in_the_drawer(cabinet_model: mujoco.M
 
 def test_pulling_the_handle_opens_the_drawer_up_to_its_limit(cabinet_model: mujoco.MjModel) -> None:
     data = mujoco.MjData(cabinet_model)
-    idx = cabinet.CabinetIndices.from_model(cabinet_model)
-    cabinet.reset_cabinet(data, idx, np.asarray(cabinet.CABINET_POS))
+    _place_cabinet(cabinet_model, data, np.asarray(cabinet.CABINET_POS))
     drawer = cabinet_model.body(cabinet.NAMES.drawer).id
     for _ in range(600):
         data.xfrc_applied[drawer, 0] = 60.0  # pull towards the robot (+x)
         mujoco.mj_step(cabinet_model, data)
-    assert cabinet.drawer_opening(data, idx) == pytest.approx(0.4, abs=5e-3)
-    lo, hi = _body_aabb(cabinet_model, data, cabinet.NAMES.props[0])
-    assert hi[2] > cabinet.CABINET_POS[2] + cabinet.DRAWER_POS[2]  # the props rode along, still in the drawer
+    assert data.joint(cabinet.DRAWER_JOINT).qpos[0] == pytest.approx(0.4, abs=5e-3)
+    # the props rode along: still inside the drawer box (they may slide in it when it hits its stop)
+    drawer_pos = data.body(cabinet.NAMES.drawer).xpos
+    half = cabinet.PROP_EDGE / 2
+    for name in cabinet.NAMES.props:
+        rel = data.body(name).xpos - drawer_pos
+        assert cabinet.DRAWER_X[0] + half < rel[0] < cabinet.DRAWER_X[1] - cabinet.FRONT - half + 1e-3
+        assert rel[2] == pytest.approx(0.0, abs=2e-3)
 
 
-def test_reset_moves_the_cabinet_and_closes_the_drawer(cabinet_model: mujoco.MjModel) -> None:
-    data = mujoco.MjData(cabinet_model)
-    idx = cabinet.CabinetIndices.from_model(cabinet_model)
-    data.qpos[idx.drawer_qpos] = 0.3
-    offset = np.array([0.07, -0.03, 0.04])
-    cabinet.reset_cabinet(data, idx, np.asarray(cabinet.CABINET_POS) + offset)
-    mujoco.mj_forward(cabinet_model, data)
-    assert cabinet.drawer_opening(data, idx) == 0.0
-    np.testing.assert_allclose(
-        data.site(cabinet.NAMES.handle_site).xpos, np.array([0.4065, 0, 0.7772]) + offset
-    )
-
-
-def test_sampled_cabinet_positions_stay_in_the_spec_range() -> None:
-    rng = np.random.default_rng(0)
-    pos = np.stack([cabinet.sample_cabinet_pos(rng) for _ in range(500)])
-    assert np.all(np.abs(pos - cabinet.CABINET_POS) <= cabinet.CABINET_POS_DELTA)
-    assert np.all(pos.std(0) > 0.02)
+def test_prop_positions_follow_the_cabinet() -> None:
+    offsets = np.array([[0.07, -0.03, 0.04], [0.0, 0.0, 0.0]])
+    pos = cabinet.prop_positions(np.asarray(cabinet.CABINET_POS) + offsets)
+    assert pos.shape == (2, 4, 3)
+    np.testing.assert_allclose(pos[0] - pos[1], np.broadcast_to(offsets[0], (4, 3)))
+    np.testing.assert_allclose(np.abs(pos[1, :, :2] - pos[1, :, :2].mean(0)), cabinet.PROP_GRID_OFFSET)

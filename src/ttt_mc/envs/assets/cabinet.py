@@ -5,9 +5,10 @@ drawn-on fronts), because no PixMC task uses them. The collision shapes are the 
 PixMC collides with convex decompositions of the meshes, so contact details are approximate.
 
 The cabinet root is a **mocap body**: it behaves like a fixed base for physics, yet its pose lives in
-``MjData.mocap_pos``, so a batched env can randomise every env's cabinet position at reset without
-recompiling the model. The four props are free bodies (free joints must sit on top-level bodies); they are
-placed into the drawer at reset by :func:`reset_cabinet`.
+``mocap_pos``, so a batched env can randomise every env's cabinet position at reset without recompiling the
+model (and renderers see it). The four props are free bodies (free joints must be on top-level bodies); a task
+puts them back into the drawer at reset with :func:`prop_positions`. The carcass is heavy (solid boxes) but,
+being mocap, its mass never matters.
 
 The builder knows nothing about the robot, so Franka and Kuka cabinet tasks share it.
 """
@@ -19,11 +20,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ttt_mc.envs.assets.objects import FreeJointAddress, place_free_object
+from ttt_mc.envs.assets.spec_utils import ENV_CONAFFINITY, ENV_CONTYPE
 
 # --- geometry, all in the cabinet frame unless noted (spec §2.2, from the Sektion mesh bounding boxes) ---
 CABINET_POS = (0.05, 0.0, 0.45)  # nominal world position of the cabinet origin
-CABINET_POS_DELTA = (0.075, 0.075, 0.05)  # reset randomisation half-ranges
 BODY_X = (-0.305, 0.325)  # carcass extent; the front face is at x = 0.325 (world x ~ 0.375)
 BODY_HALF_Y = 0.381
 BODY_Z = (-0.362, 0.402)
@@ -84,6 +84,8 @@ def _box(body: mujoco.MjsBody, name: str, lo: tuple, hi: tuple, rgba: tuple, **k
         pos=(lo + hi) / 2,
         size=(hi - lo) / 2,
         rgba=rgba,
+        contype=ENV_CONTYPE,
+        conaffinity=ENV_CONAFFINITY,
         **kw,
     )
 
@@ -187,15 +189,17 @@ def _add_props(spec: mujoco.MjSpec) -> None:
             type=mujoco.mjtGeom.mjGEOM_BOX,
             size=(half, half, half),
             density=PROP_DENSITY,
+            contype=ENV_CONTYPE,
+            conaffinity=ENV_CONAFFINITY,
             rgba=PROP_RGBA if i % 2 == 0 else tuple(c * 0.85 for c in PROP_RGBA[:3]) + (1.0,),
         )
 
 
 def prop_positions(cabinet_pos: np.ndarray) -> np.ndarray:
-    """World centres (4, 3) of the props for a closed drawer with the cabinet origin at ``cabinet_pos``."""
+    """Centres (..., 4, 3) of the props in the closed drawer of a cabinet at ``cabinet_pos`` (..., 3)."""
     o = PROP_GRID_OFFSET
     grid = np.array([[o, o, 0.0], [o, -o, 0.0], [-o, o, 0.0], [-o, -o, 0.0]])
-    return np.asarray(cabinet_pos, float) + np.asarray(DRAWER_POS) + grid
+    return np.asarray(cabinet_pos, float)[..., None, :] + np.asarray(DRAWER_POS) + grid
 
 
 def add_cabinet(spec: mujoco.MjSpec) -> CabinetNames:
@@ -205,49 +209,3 @@ def add_cabinet(spec: mujoco.MjSpec) -> CabinetNames:
     _add_drawer(cab)
     _add_props(spec)
     return NAMES
-
-
-@dataclass(frozen=True)
-class CabinetIndices:
-    """Compiled-model addresses used at reset and for observations (look up once per model)."""
-
-    mocap: int
-    drawer_qpos: int
-    drawer_dof: int
-    handle_site: int
-    props: tuple[FreeJointAddress, ...]
-
-    @classmethod
-    def from_model(cls, model: mujoco.MjModel, names: CabinetNames = NAMES) -> CabinetIndices:
-        joint = model.joint(names.drawer_joint)
-        return cls(
-            mocap=int(model.body_mocapid[model.body(names.body).id]),
-            drawer_qpos=int(joint.qposadr[0]),
-            drawer_dof=int(joint.dofadr[0]),
-            handle_site=model.site(names.handle_site).id,
-            props=tuple(FreeJointAddress.of(model, p) for p in names.props),
-        )
-
-
-def sample_cabinet_pos(rng: np.random.Generator) -> np.ndarray:
-    """Cabinet origin for one reset: nominal + U(-delta, delta) per axis (spec §2.2)."""
-    delta = np.asarray(CABINET_POS_DELTA)
-    return np.asarray(CABINET_POS) + rng.uniform(-delta, delta)
-
-
-def reset_cabinet(data: mujoco.MjData, idx: CabinetIndices, cabinet_pos: np.ndarray) -> None:
-    """Move the cabinet to ``cabinet_pos``, close the drawer and put the props back in it at rest.
-
-    Call ``mj_forward`` afterwards (the caller usually resets the robot too).
-    """
-    data.mocap_pos[idx.mocap] = cabinet_pos
-    data.mocap_quat[idx.mocap] = (1.0, 0.0, 0.0, 0.0)
-    data.qpos[idx.drawer_qpos] = 0.0
-    data.qvel[idx.drawer_dof] = 0.0
-    for addr, pos in zip(idx.props, prop_positions(cabinet_pos), strict=True):
-        place_free_object(data, addr, pos)
-
-
-def drawer_opening(data: mujoco.MjData, idx: CabinetIndices) -> float:
-    """How far the top drawer is pulled out, in metres (0 closed, 0.4 fully open)."""
-    return float(data.qpos[idx.drawer_qpos])

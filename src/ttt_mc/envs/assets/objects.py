@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from ttt_mc.envs.assets.spec_utils import ENV_CONAFFINITY, ENV_CONTYPE
+
 # --- Physical constants PixMC leaves at Isaac Gym defaults [unknown in the spec; chosen here] ---
 CUBE_RGBA = (0.0, 0.447, 0.741, 1.0)  # PixMC's cube colour
 OBJECT_DENSITY = 1000.0  # kg/m^3: Isaac Gym's AssetOptions default density -> 4.5 cm cube = 0.091 kg
@@ -51,6 +53,7 @@ class ObjectShape:
 
 def _physics(geom: mujoco.MjsGeom, mass: float | None = None) -> mujoco.MjsGeom:
     """Apply the shared contact settings; give the geom an explicit mass, or the shared density."""
+    geom.contype, geom.conaffinity = ENV_CONTYPE, ENV_CONAFFINITY
     geom.friction = OBJECT_FRICTION
     geom.condim = OBJECT_CONDIM
     if mass is None:
@@ -240,20 +243,8 @@ def sample_separated_xy(
     return np.stack(placed)
 
 
-@dataclass(frozen=True)
-class FreeJointAddress:
-    """Where a free body's pose and velocity live in qpos/qvel."""
-
-    qpos: int
-    dof: int
-
-    @classmethod
-    def of(cls, model: mujoco.MjModel, body_name: str) -> FreeJointAddress:
-        joint = model.joint(f"{body_name}_joint")
-        return cls(int(joint.qposadr[0]), int(joint.dofadr[0]))
-
-
-def place_free_object(data: mujoco.MjData, addr: FreeJointAddress, pos: Sequence[float]) -> None:
-    """Put a free body at ``pos`` with identity orientation and zero velocity (PixMC's post-#9 reset)."""
-    data.qpos[addr.qpos : addr.qpos + 7] = (*pos, 1.0, 0.0, 0.0, 0.0)
-    data.qvel[addr.dof : addr.dof + 6] = 0.0
+def free_pose(pos: np.ndarray) -> np.ndarray:
+    """Free-joint qpos (..., 7) at positions ``pos`` (..., 3), upright (PixMC's post-#9 reset orientation)."""
+    pos = np.asarray(pos, float)
+    quat = np.broadcast_to(np.array([1.0, 0.0, 0.0, 0.0]), (*pos.shape[:-1], 4))
+    return np.concatenate([pos, quat], axis=-1)
