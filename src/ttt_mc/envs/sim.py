@@ -148,8 +148,12 @@ def load_render_state(model: mujoco.MjModel, data: mujoco.MjData, row: np.ndarra
 
 
 def _qpos_width(joint_type: int) -> int:
-    return {mujoco.mjtJoint.mjJNT_FREE: 7, mujoco.mjtJoint.mjJNT_BALL: 4}.get(joint_type, 1)
+    return {mujoco.mjtJoint.mjJNT_FREE: 7, mujoco.mjtJoint.mjJNT_BALL: 4}.get(
+        mujoco.mjtJoint(int(joint_type)), 1
+    )
 
 
 def _dof_width(joint_type: int) -> int:
-    return {mujoco.mjtJoint.mjJNT_FREE: 6, mujoco.mjtJoint.mjJNT_BALL: 3}.get(joint_type, 1)
+    return {mujoco.mjtJoint.mjJNT_FREE: 6, mujoco.mjtJoint.mjJNT_BALL: 3}.get(
+        mujoco.mjtJoint(int(joint_type)), 1
+    )
