@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ttt_mc.envs.tasks import reach
+from ttt_mc.envs.tasks import cabinet, move, pick, reach
 from ttt_mc.envs.tasks.base import TaskSpec
 
-TASKS: dict[str, TaskSpec] = {**reach.TASKS}
+TASKS: dict[str, TaskSpec] = {**reach.TASKS, **cabinet.TASKS, **pick.TASKS, **move.TASKS}

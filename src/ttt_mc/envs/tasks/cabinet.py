@@ -1,0 +1,129 @@
+"""Cabinet family (spec 2.2 FrankaCabinet): open the top drawer of a Sektion-like cabinet.
+
+FrankaCabinet: Franka + cabinet (no table), cabinet at (0.05, 0, 0.45) + U(+-0.075, +-0.075, +-0.05), drawer
+closed, the four props back in the drawer.
+  h = handle grasp point, lf/rf = fingertips, lfd/rfd = max(|h - lf/rf|, 0.008), open = drawer opening,
+  to_goal = 0.4 - open, around = 0.5 [(lf_z - h_z)(h_z - rf_z) > 0], leave = [lfd >= 0.04 or rfd >= 0.04]
+  reward:   0.06 (1/(0.016 + lfd) + 1/(0.016 + rfd))        handle_dist_reward
+            + 1.0 around                                      around_handle_reward
+            + 2.0 * 0.5 [open > 0.01]                         open_bonus_reward
+            + 6.0 open                                        goal_dist_reward
+            + 3.0 around (1 - leave) open 2.0                 open_pose_reward
+            + 2.0 * 0.5 [to_goal <= 0.1]                      goal_bonus_reward
+            - 0.01 sum(a^2)                                   action_penalty
+  success:  (1 - leave) open >= 0.32 held 10 consecutive steps;   episode: 500 steps
+  failure:  none beyond the common arm contact (which includes arm-cabinet contact)
+  oracle:   proprio(18) + lf(3) + rf(3) + h(3) + h - lf(3) + h - rf(3) + to_goal(1) = 34
+
+The props are part of the scene and the reset (as in PixMC) but of no reward. ``reset_cabinet``,
+``handle_pos`` and ``drawer_opening`` are robot-agnostic, for the Kuka variant.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ttt_mc.envs.assets import cabinet, objects
+from ttt_mc.envs.assets.franka import add_franka
+from ttt_mc.envs.sim import BatchSim
+from ttt_mc.envs.tasks.base import TaskSpec, action_penalty, uniform_around
+from ttt_mc.envs.tasks.pick import fingertips
+
+CABINET_POS_DELTA = (0.075, 0.075, 0.05)  # spec: cabinet_pos_delta
+DRAWER_FULL_OPEN = cabinet.DRAWER_RANGE[1]  # 0.4 m: to_goal = 0.4 - open
+
+FRANKA_FINGER_DIST_MIN = 0.008
+FRANKA_DIST_EPS = 0.016
+FRANKA_LEAVE_DIST = 0.04
+FRANKA_OPEN_MIN = 0.01
+FRANKA_GOAL_BONUS_TO_GOAL = 0.1
+FRANKA_SUCCESS_OPEN = 0.8 * DRAWER_FULL_OPEN  # 0.32
+HANDLE_DIST_REWARD_SCALE = 0.06
+AROUND_HANDLE_REWARD_SCALE = 1.0
+OPEN_BONUS_REWARD_SCALE = 2.0
+GOAL_DIST_REWARD_SCALE = 6.0
+OPEN_POSE_REWARD_SCALE = 3.0
+GOAL_BONUS_REWARD_SCALE = 2.0
+ACTION_PENALTY_SCALE = 0.01
+
+
+def reset_cabinet(sim: BatchSim, ids: np.ndarray, rng: np.random.Generator) -> None:
+    """Randomise the cabinet position, close the drawer, put the props back in it at rest."""
+    pos = uniform_around(rng, cabinet.CABINET_POS, CABINET_POS_DELTA, len(ids))
+    sim.set_mocap_pos(cabinet.NAMES.body, ids, pos)
+    sim.set_joint_qpos(cabinet.DRAWER_JOINT, ids, np.zeros((len(ids), 1)))
+    props = objects.free_pose(cabinet.prop_positions(pos))  # (n, 4, 7)
+    for k, name in enumerate(cabinet.NAMES.props):
+        sim.set_joint_qpos(f"{name}_joint", ids, props[:, k])
+
+
+def handle_pos(sim: BatchSim) -> np.ndarray:
+    """Handle grasp point: drawer_top origin + (0.305, 0, 0.01) in the drawer frame (spec 1.7), (N, 3)."""
+    return sim.site_pos(cabinet.NAMES.handle_site)
+
+
+def drawer_opening(sim: BatchSim) -> np.ndarray:
+    """How far the top drawer is out, (N,) metres."""
+    return sim.joint_qpos(cabinet.DRAWER_JOINT)[:, 0]
+
+
+def _handle_dists(sim: BatchSim) -> tuple[np.ndarray, np.ndarray]:
+    h = handle_pos(sim)
+    return tuple(
+        np.maximum(np.linalg.norm(h - tip, axis=1), FRANKA_FINGER_DIST_MIN) for tip in fingertips(sim)
+    )
+
+
+def _around(sim: BatchSim) -> np.ndarray:
+    """0.5 when the fingertips straddle the handle vertically."""
+    (left, right), hz = fingertips(sim), handle_pos(sim)[:, 2]
+    return 0.5 * ((left[:, 2] - hz) * (hz - right[:, 2]) > 0)
+
+
+def _at_handle(sim: BatchSim) -> np.ndarray:
+    """1 - leave: both fingertips within 0.04 m of the handle."""
+    lfd, rfd = _handle_dists(sim)
+    return ((lfd < FRANKA_LEAVE_DIST) & (rfd < FRANKA_LEAVE_DIST)).astype(float)
+
+
+def _handle_dist_reward(sim: BatchSim, action: np.ndarray) -> np.ndarray:
+    lfd, rfd = _handle_dists(sim)
+    return HANDLE_DIST_REWARD_SCALE * (1.0 / (FRANKA_DIST_EPS + lfd) + 1.0 / (FRANKA_DIST_EPS + rfd))
+
+
+def _franka_cabinet_state(sim: BatchSim) -> np.ndarray:
+    left, right = fingertips(sim)
+    h = handle_pos(sim)
+    to_goal = DRAWER_FULL_OPEN - drawer_opening(sim)
+    return np.concatenate([left, right, h, h - left, h - right, to_goal[:, None]], axis=1)
+
+
+FRANKA_CABINET = TaskSpec(
+    name="FrankaCabinet",
+    add_robot=add_franka,
+    add_props=cabinet.add_cabinet,
+    episode_length=500,
+    reset_props=reset_cabinet,
+    reward_terms={
+        "handle_dist_reward": _handle_dist_reward,
+        "around_handle_reward": lambda sim, a: AROUND_HANDLE_REWARD_SCALE * _around(sim),
+        "open_bonus_reward": lambda sim, a: (
+            OPEN_BONUS_REWARD_SCALE * 0.5 * (drawer_opening(sim) > FRANKA_OPEN_MIN)
+        ),
+        "goal_dist_reward": lambda sim, a: GOAL_DIST_REWARD_SCALE * drawer_opening(sim),
+        "open_pose_reward": lambda sim, a: (
+            OPEN_POSE_REWARD_SCALE * _around(sim) * _at_handle(sim) * drawer_opening(sim) * 2.0
+        ),
+        "goal_bonus_reward": lambda sim, a: (
+            GOAL_BONUS_REWARD_SCALE
+            * 0.5
+            * (DRAWER_FULL_OPEN - drawer_opening(sim) <= FRANKA_GOAL_BONUS_TO_GOAL)
+        ),
+        "action_penalty": action_penalty(ACTION_PENALTY_SCALE),
+    },
+    success=lambda sim: _at_handle(sim) * drawer_opening(sim) >= FRANKA_SUCCESS_OPEN,
+    task_state=_franka_cabinet_state,
+    task_state_dim=16,
+)
+
+TASKS = {FRANKA_CABINET.name: FRANKA_CABINET}
