@@ -1,0 +1,189 @@
+"""The Kuka iiwa7 + Allegro robot (envs/assets/kuka.py) and the Kuka PixMC tasks."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from ttt_mc.envs import constants as C
+from ttt_mc.envs.assets import kuka
+from ttt_mc.envs.assets.scene import add_table, compile_scene, new_scene
+
+
+def _build(self_collision: bool = False) -> tuple[mujoco.MjModel, kuka.RobotDescription]:
+    spec = new_scene("kuka_test")
+    add_table(spec)
+    robot = kuka.add_kuka(spec, self_collision=self_collision)
+    return compile_scene(spec), robot
+
+
+@pytest.fixture(scope="module")
+def built():
+    return _build()
+
+
+def _at_pose(model: mujoco.MjModel, robot, q: np.ndarray) -> mujoco.MjData:
+    data = mujoco.MjData(model)
+    for name, value in zip(robot.joint_names, q, strict=True):
+        data.joint(name).qpos[0] = value
+        data.actuator(f"act_{name}").ctrl[0] = value
+    mujoco.mj_forward(model, data)
+    return data
+
+
+def _default_q(robot) -> np.ndarray:
+    return np.clip(robot.default_qpos, robot.lower, robot.upper)
+
+
+def test_dofs_actuators_and_order(built):
+    model, robot = built
+    assert model.nq == model.nv == model.nu == 23 == robot.num_dofs
+    qadr = [model.joint(j).qposadr[0] for j in robot.joint_names]
+    assert qadr == sorted(qadr), "DOF order must be PixMC's: arm 1..7, index, middle, ring, thumb"
+    assert robot.joint_names[7:11] == tuple(f"index_joint_{i}" for i in range(4))
+    assert robot.joint_names[-1] == "thumb_joint_3"
+    for joint, act in zip(robot.joint_names, robot.actuator_names, strict=True):
+        assert model.actuator(act).trnid[0] == model.joint(joint).id
+
+
+def test_limits_match_spec_table(built):
+    model, robot = built
+    jr = np.array([model.joint(j).range for j in robot.joint_names])
+    cr = np.array([model.actuator(a).ctrlrange for a in robot.actuator_names])
+    np.testing.assert_allclose(jr, np.c_[robot.lower, robot.upper], atol=1e-9)  # radians, not degrees
+    np.testing.assert_allclose(cr, jr, atol=1e-9)
+    np.testing.assert_allclose(jr[:7, 1], [2.967, 2.094, 2.967, 2.094, 2.967, 2.094, 3.054])
+    np.testing.assert_allclose(jr[7:11], [[-0.558, 0.558], *[[-0.279, 1.728]] * 3])
+    np.testing.assert_allclose(jr[19:], [[0.279, 1.571], [-0.332, 1.152], [-0.279, 1.728], [-0.279, 1.763]])
+
+
+def test_ranges_are_radians_in_a_radian_spec_too():
+    spec = new_scene("kuka_rad")
+    spec.compiler.degree = False
+    robot = kuka.add_kuka(spec)
+    model = spec.compile()
+    np.testing.assert_allclose(model.joint("iiwa7_joint_2").range, [-2.094, 2.094])
+    assert robot.upper[1] == 2.094
+
+
+def test_drive_gains_and_efforts(built):
+    model, robot = built
+    kp = model.actuator_gainprm[:, 0]
+    kv = -model.actuator_biasprm[:, 2]
+    np.testing.assert_allclose(kp[:7], 400.0)
+    np.testing.assert_allclose(kv[:7], 80.0)
+    np.testing.assert_allclose(model.actuator_forcerange[:7, 1], [320, 320, 176, 176, 110, 40, 40])
+    np.testing.assert_allclose(model.actuator_forcerange[7:, 1], 0.7)
+    np.testing.assert_allclose(kp[7:11], [600, 600, 600, 1000])
+    np.testing.assert_allclose(kv[19:], [30, 20, 20, 15])
+
+
+def test_forward_kinematics_matches_spec_checkpoints(built):
+    """Spec section 8 (scaled FK of the URDF, thumb_joint_0 clamped to 0.279)."""
+    model, robot = built
+    data = _at_pose(model, robot, _default_q(robot))
+    np.testing.assert_allclose(data.body("allegro_mount").xpos, [0.800, 0.0, 0.931], atol=2e-3)
+    np.testing.assert_allclose(data.site("index_tip").xpos, [0.554, -0.025, 0.916], atol=2e-3)
+    np.testing.assert_allclose(data.site("thumb_tip").xpos, [0.764, -0.138, 0.901], atol=2e-3)
+    mount_z = data.body("allegro_mount").xmat.reshape(3, 3)[:, 2]
+    assert mount_z[0] < -0.99, "the mount (and camera) should look along world -x, towards the table"
+
+
+def test_robot_links_are_gravity_free_and_scaled(built):
+    model, robot = built
+    assert all(model.body_gravcomp[model.body(link.name).id] == 1.0 for link in kuka.kuka_links())
+    link3 = model.body("iiwa7_link_3")
+    np.testing.assert_allclose(link3.pos, [0, 0.9 * 0.21, 0], atol=1e-9)
+    np.testing.assert_allclose(link3.mass, 4.05623 * 0.9**3)
+
+
+def test_holds_default_pose_for_two_seconds(built):
+    model, robot = built
+    q0 = _default_q(robot)
+    data = _at_pose(model, robot, q0)
+    qadr = [model.joint(j).qposadr[0] for j in robot.joint_names]
+    mujoco.mj_step(model, data, nstep=int(2.0 / model.opt.timestep))
+    assert np.abs(data.qpos[qadr] - q0).max() < 1e-3
+    assert np.abs(data.qvel).max() < 1e-2
+    assert data.ncon == 0
+
+
+@pytest.mark.parametrize(
+    ("joint", "t90_max"), [("index_joint_1", 0.2), ("thumb_joint_0", 0.2), ("iiwa7_joint_7", 0.6)]
+)
+def test_drive_tracks_a_step_without_overshoot(built, joint, t90_max):
+    """A 0.5 rad target step: reached (90%) in time, little overshoot, settled after 1 s (no chatter)."""
+    model, robot = built
+    q0 = _default_q(robot)
+    data = _at_pose(model, robot, q0)
+    k = robot.joint_names.index(joint)
+    data.actuator(f"act_{joint}").ctrl[0] = q0[k] + 0.5
+    traj = []
+    for _ in range(240):
+        mujoco.mj_step(model, data)
+        traj.append(data.joint(joint).qpos[0] - q0[k])
+    traj = np.array(traj)
+    t90 = np.argmax(traj > 0.45) * model.opt.timestep
+    assert 0 < t90 <= t90_max
+    assert traj.max() < 0.5 + 0.02
+    assert abs(traj[-1] - 0.5) < 0.01
+
+
+@pytest.mark.parametrize("self_collision", [False, True])
+def test_no_contacts_in_reset_poses(self_collision):
+    model, robot = _build(self_collision)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        q = np.clip(
+            robot.default_qpos + rng.uniform(-C.RESET_NOISE, C.RESET_NOISE, 23), robot.lower, robot.upper
+        )
+        data = _at_pose(model, robot, q)
+        assert data.ncon == 0, [(model.geom(c.geom1).name, model.geom(c.geom2).name) for c in data.contact]
+
+
+def test_self_collision_option_switches_robot_robot_contacts():
+    def robot_pair_collides(model) -> bool:
+        g1, g2 = model.body("iiwa7_link_2").geomadr[0], model.body("iiwa7_link_5").geomadr[0]
+        t, a = model.geom_contype, model.geom_conaffinity
+        return bool((t[g1] & a[g2]) or (t[g2] & a[g1]))
+
+    assert not robot_pair_collides(_build(False)[0])
+    assert robot_pair_collides(_build(True)[0])
+
+
+def test_fingertip_sites_sit_at_spec_offsets(built):
+    model, robot = built
+    assert robot.fingertip_sites == ("index_tip", "middle_tip", "ring_tip", "thumb_tip")
+    for site, finger in zip(robot.fingertip_sites, kuka.FINGERS, strict=True):
+        s = model.site(site)
+        assert model.body(s.bodyid[0]).name == f"{finger}_link_3"
+        expected = (0.06 if finger == "thumb" else 0.045, 0.01, 0.0)  # world units, not scaled (spec 1.7)
+        np.testing.assert_allclose(s.pos, expected)
+
+
+def test_wrist_camera_sees_the_hand_at_the_top(built):
+    model, robot = built
+    data = _at_pose(model, robot, _default_q(robot))
+    size = 64
+    with mujoco.Renderer(model, size, size) as renderer:
+        renderer.enable_segmentation_rendering()
+        renderer.update_scene(data, camera=robot.camera)
+        seg = renderer.render()[..., 0]
+    hand_first = model.body("allegro_mount").id
+    body = np.where(seg >= 0, model.geom_bodyid[np.maximum(seg, 0)], -1)
+    hand = body >= hand_first
+    assert hand[: size // 8].mean() > 0.5, "the top rows should mostly show the hand"
+    assert not hand[-size // 4 :].any(), "the bottom rows should show the scene, not the hand"
+    tips = np.isin(body, [model.body(f"{f}_link_3").id for f in kuka.FINGERS[:3]])
+    rows = np.flatnonzero(tips.any(axis=1))
+    assert rows.size and size * 0.3 < rows.mean() < size * 0.5, (
+        "fingertips near row 93/224 as in kuka_ego_*.png"
+    )
+
+
+def test_adding_a_second_kuka_is_refused():
+    spec = new_scene("kuka_twice")
+    kuka.add_kuka(spec)
+    with pytest.raises(ValueError, match="already has a Kuka"):
+        kuka.add_kuka(spec)
