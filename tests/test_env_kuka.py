@@ -5,6 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+import torch
 
 from ttt_mc.envs import constants as C
 from ttt_mc.envs.assets import kuka
@@ -58,13 +59,14 @@ def test_limits_match_spec_table(built):
     np.testing.assert_allclose(jr[19:], [[0.279, 1.571], [-0.332, 1.152], [-0.279, 1.728], [-0.279, 1.763]])
 
 
-def test_ranges_are_radians_in_a_radian_spec_too():
-    spec = new_scene("kuka_rad")
-    spec.compiler.degree = False
-    robot = kuka.add_kuka(spec)
+def test_ranges_are_radians_in_a_degree_spec_too():
+    """A bare MjSpec compiles angles in degrees; the builder must convert, not reinterpret, its ranges."""
+    spec = mujoco.MjSpec()
+    assert spec.compiler.degree
+    kuka.add_kuka(spec)
     model = spec.compile()
     np.testing.assert_allclose(model.joint("iiwa7_joint_2").range, [-2.094, 2.094])
-    assert robot.upper[1] == 2.094
+    np.testing.assert_allclose(model.actuator("act_iiwa7_joint_2").ctrlrange, [-2.094, 2.094])
 
 
 def test_drive_gains_and_efforts(built):
@@ -187,3 +189,128 @@ def test_adding_a_second_kuka_is_refused():
     kuka.add_kuka(spec)
     with pytest.raises(ValueError, match="already has a Kuka"):
         kuka.add_kuka(spec)
+
+
+# --- Kuka tasks ---------------------------------------------------------------------------------------------
+SPEED = C.CONTROL_DT * C.ACTION_SCALE  # radians of target change per unit action (Kuka speed scale 1)
+
+
+def _kuka_env(name: str, num_envs: int = 2, **kwargs):
+    from ttt_mc.envs import make_env
+
+    return make_env(name, num_envs=num_envs, pixels=False, seed=0, **kwargs)
+
+
+def _place(env, q: np.ndarray | None = None) -> np.ndarray:
+    """Put every env's robot at ``q`` (default pose if None) at rest; returns the (N, 23) pose."""
+    ids = np.arange(env.num_envs)
+    q = np.tile(_default_q(env.robot), (env.num_envs, 1)) if q is None else q
+    env.sim.set_robot_state(ids, q)
+    env.sim.forward(ids)
+    return q
+
+
+@pytest.mark.parametrize("name", ["kuka_reach"])
+def test_kuka_env_specs(name):
+    from torchrl.envs.utils import check_env_specs
+
+    from ttt_mc.envs import make_env
+
+    env = make_env(name, num_envs=2, image_size=16, seed=0)
+    check_env_specs(env)
+    td = env.reset()
+    assert td["proprio"].shape == (2, 46) and env.action_spec.shape == (2, 23)
+    assert td["pixels"].shape == (2, 3, 16, 16)
+    env.close()
+
+
+def test_kuka_reach_oracle_layout_and_reward_by_hand():
+    env = _kuka_env("kuka_reach")
+    env.reset()
+    _place(env)
+    index = env.sim.site_pos("index_tip").copy()
+    goal = index + np.array([[0.03, 0.0, 0.0], [0.0, 0.1, 0.0]])  # inside / outside the bonus radius
+    env.sim.set_mocap_pos("goal", np.arange(2), goal)
+    env.sim.forward(np.arange(2))
+    state = env._observation()["state"].numpy()
+    assert state.shape == (2, 55)
+    np.testing.assert_allclose(state[:, :46], env.proprio(), atol=1e-6)
+    np.testing.assert_allclose(state[:, 46:49], index, atol=1e-6)
+    np.testing.assert_allclose(state[:, 49:52], goal, atol=1e-6)
+    np.testing.assert_allclose(state[:, 52:55], goal - index, atol=1e-6)
+    action = np.full((2, 23), 0.5)
+    d = np.array([0.03, 0.1])
+    expected = 0.08 / (0.04 + d) + 0.4 * 0.5 * (d <= 0.04) - 0.01 * 23 * 0.25
+    np.testing.assert_allclose(env.task.reward(env.sim, action), expected, rtol=1e-9)
+    np.testing.assert_array_equal(env.task.success(env.sim), [True, False])
+    env.close()
+
+
+def test_kuka_reach_goal_reset_range():
+    env = _kuka_env("kuka_reach", num_envs=64)
+    env.reset()
+    goal = env.sim.mocap_pos("goal")
+    lo, hi = np.array([0.25, -0.3, 0.45]), np.array([0.65, 0.3, 0.85])
+    assert (goal >= lo).all() and (goal <= hi).all()
+    assert (goal.min(0) < lo + 0.05).all() and (goal.max(0) > hi - 0.05).all()
+    env.close()
+
+
+def test_kuka_reach_terminates_on_arm_contact_and_times_out():
+    env = _kuka_env("kuka_reach", episode_length=200)
+    td = env.reset()
+    q = _place(env)
+    q[0, 1], q[0, 3] = 2.094, 0.0  # env 0: shoulder folded forward, arm straight: link_6/7 hit the table
+    _place(env, q)
+    td["action"] = torch.zeros(2, 23)
+    out = env.step(td)["next"]
+    assert out["terminated"].ravel().tolist() == [True, False]
+    env.reset()
+    for _ in range(200):
+        td["action"] = torch.zeros(2, 23)
+        out = env.step(td)["next"]
+    assert out["truncated"].all() and not out["terminated"].any()
+    env.close()
+
+
+class _IndexTipIK:
+    """Minimal damped-least-squares IK on the arm joints that moves a fingertip site towards a point. It
+    replays the env's target integration so the action aims the drive target ``lead`` times ahead of q."""
+
+    def __init__(self, env, site: str, lead: float = 6.0, damping: float = 0.05, max_step: float = 0.02):
+        self.env, self.site, self.lead, self.damping, self.max_step = env, site, lead, damping, max_step
+        self.data = mujoco.MjData(env.model)
+        self.dofs = [env.model.joint(j).dofadr[0] for j in env.robot.joint_names[:7]]
+        self.targets = env.sim.q.copy()  # right after a reset the drive target is the measured pose
+
+    def action(self, point: np.ndarray) -> np.ndarray:
+        env, model, data = self.env, self.env.model, self.data
+        site = model.site(self.site).id
+        q, actions, jac = env.sim.q, np.zeros((env.num_envs, 23)), np.zeros((3, model.nv))
+        for i in range(env.num_envs):
+            for name, value in zip(env.robot.joint_names, q[i], strict=True):
+                data.joint(name).qpos[0] = value
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_comPos(model, data)
+            mujoco.mj_jacSite(model, data, jac, None, site)
+            err = point[i] - data.site_xpos[site]
+            err *= min(1.0, self.max_step / max(np.linalg.norm(err), 1e-9))
+            j = jac[:, self.dofs]
+            dq = j.T @ np.linalg.solve(j @ j.T + self.damping**2 * np.eye(3), err)
+            actions[i, :7] = (q[i, :7] + self.lead * dq - self.targets[i, :7]) / SPEED
+        actions = np.clip(actions, -1.0, 1.0)
+        self.targets = np.clip(self.targets + SPEED * actions, env.sim.lower, env.sim.upper)
+        return actions
+
+
+@pytest.mark.slow
+def test_scripted_ik_solves_kuka_reach():
+    env = _kuka_env("kuka_reach", num_envs=8)
+    td = env.reset()
+    ik = _IndexTipIK(env, "index_tip")
+    for _ in range(120):
+        td["action"] = torch.as_tensor(ik.action(env.sim.mocap_pos("goal")), dtype=torch.float32)
+        td = env.step(td)["next"]
+        assert not td["terminated"].any()
+    assert td["success"].all()
+    env.close()
