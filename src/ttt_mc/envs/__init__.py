@@ -1,6 +1,6 @@
 """PixMC tasks re-created in MuJoCo, as batched TorchRL envs.
 
-    env = make_env("FrankaReach", num_envs=16, image_size=112, num_workers=2, seed=0)
+    env = make_env("franka_reach", num_envs=16, image_size=112, num_workers=2, seed=0)
     td = env.reset()            # pixels (N,3,H,W) uint8, proprio, state, success
     td = env.rand_step(td)      # action (N,A) in [-1,1] -> reward, done/terminated/truncated, success
 

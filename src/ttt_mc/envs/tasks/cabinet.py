@@ -99,7 +99,7 @@ def _franka_cabinet_state(sim: BatchSim) -> np.ndarray:
 
 
 FRANKA_CABINET = TaskSpec(
-    name="FrankaCabinet",
+    name="franka_cabinet",
     add_robot=add_franka,
     add_props=cabinet.add_cabinet,
     episode_length=500,
