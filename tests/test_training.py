@@ -117,3 +117,15 @@ def test_bad_input_fails_before_work_starts(tmp_path, override, message):
     with pytest.raises((ValueError, FileNotFoundError), match=message):
         train(tiny_cfg("ttt", override), tmp_path)
     assert not (tmp_path / "metrics.csv").exists()
+
+
+def test_encoder_only_checkpoint_gets_a_decoder_warm_up_before_ttt(tmp_path):
+    state = build_mae("vit_tiny", img_size=32).state_dict()
+    encoder_only = {k: v for k, v in state.items() if not k.startswith(("decoder_", "mask_token"))}
+    path = tmp_path / "mae_pretrain_vit_tiny.pth"
+    torch.save({"model": encoder_only}, path)
+    cfg = tiny_cfg(
+        "ttt", f"encoder.checkpoint={path}", "method.ttt.decoder_warmup_steps=3", "method.ttt.decoder_warmup_frames=8"
+    )
+    with pytest.warns(UserWarning, match="warming up the MAE decoder.*has no decoder"):
+        train(cfg, tmp_path / "run")

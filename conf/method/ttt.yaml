@@ -9,3 +9,6 @@ ttt:
   mask_ratio: 0.75
   optimizer: sgd      # sgd (momentum 0.9, as TTT-MAE) | adam | adamw
   lr: 1.0e-3
+  # Encoder-only checkpoints (official MAE, MVP) carry no decoder: train one on task frames first, encoder frozen.
+  decoder_warmup_steps: 200
+  decoder_warmup_frames: 1024

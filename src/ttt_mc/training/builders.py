@@ -28,6 +28,7 @@ from ttt_mc.models.policy import (
     JointEmbedder,
     ValueHead,
 )
+from ttt_mc.pretrain import warmup_decoder
 
 # Task-config keys that describe training, not the scene; every other non-null key is an env option.
 TASK_TRAINING_KEYS = ("name", "iterations", "lr_state", "lr_pixels")
@@ -73,6 +74,23 @@ class PolicyModules:
 def build_mae_for(cfg: DictConfig) -> MaskedAutoencoderViT:
     """The encoder-decoder of ``cfg.encoder`` at the wrist-camera resolution."""
     return build_mae(cfg.encoder.name, checkpoint=cfg.encoder.checkpoint, img_size=cfg.scale.image_size)
+
+
+def warm_up_decoder_if_missing(cfg: DictConfig, mae: MaskedAutoencoderViT, env: EnvBase) -> list[float]:
+    """TTT needs a decoder that reconstructs; an encoder-only checkpoint gets one trained on task frames.
+
+    The frames come from a random-action rollout of ``env``; the encoder stays frozen (``warmup_decoder``
+    warns that it runs). Returns the warm-up losses (empty when the checkpoint had a decoder).
+    """
+    info = getattr(mae, "checkpoint_info", None)
+    ttt = cfg.method.ttt
+    if info is None or info.has_decoder or ttt is None or not ttt.enabled:
+        return []
+    steps = -(-ttt.decoder_warmup_frames // cfg.scale.num_envs)
+    with torch.no_grad():
+        rollout = env.rollout(steps, break_when_any_done=False)
+    frames = rollout["pixels"].reshape(-1, *rollout["pixels"].shape[-3:])[: ttt.decoder_warmup_frames]
+    return warmup_decoder(mae, frames, ttt.decoder_warmup_steps, bf16=cfg.autocast)
 
 
 def build_policy(

@@ -24,7 +24,13 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.replay_buffers.samplers import SamplerWithoutReplacement
 from tqdm import tqdm
 
-from ttt_mc.training.builders import build_env, build_loss, build_mae_for, build_policy
+from ttt_mc.training.builders import (
+    build_env,
+    build_loss,
+    build_mae_for,
+    build_policy,
+    warm_up_decoder_if_missing,
+)
 from ttt_mc.training.config import resolve_device, total_iterations, validate_config
 from ttt_mc.training.run_dir import RunDir
 from ttt_mc.ttt import TTTHook
@@ -78,6 +84,8 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
     # ---- models first: a bad encoder name or checkpoint fails before any environment starts ----
     mae = build_mae_for(cfg).to(device) if cfg.method.pixels else None
     env = build_env(cfg)
+    if mae is not None and not cfg.resume:
+        warm_up_decoder_if_missing(cfg, mae, env)
     policy = build_policy(cfg, env, device, mae)
     loss_module, gae = build_loss(cfg, policy)
     lr0 = cfg.task.lr_pixels if cfg.method.pixels else cfg.task.lr_state
