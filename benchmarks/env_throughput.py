@@ -46,7 +46,8 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     cores = os.cpu_count() or 1
-    print(f"FrankaReach, {args.num_envs} envs (sim-only: {args.sim_envs}), load average {os.getloadavg()[0]:.2f}")
+    load = os.getloadavg()[0]
+    print(f"FrankaReach, {args.num_envs} envs (sim-only: {args.sim_envs}), load average {load:.2f}")
     header = f"{'workers':>8} | {'sim only':>9} | " + " | ".join(f"{s:>4} px" for s in SIZES)
     print(header)
     print("-" * len(header))

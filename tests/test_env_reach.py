@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import torch
 from tensordict import TensorDict
+from torchrl.collectors import Collector
 from torchrl.envs.utils import check_env_specs
 
 from ttt_mc.envs import TASK_NAMES, make_env
@@ -202,3 +203,26 @@ def test_make_env_rejects_bad_arguments():
         make_env("FrankaReach", image_size=-1)
     with pytest.raises(ValueError, match="episode_length"):
         make_env("FrankaReach", episode_length=0)
+
+
+def test_collector_auto_resets_finished_envs():
+    env = make_env("FrankaReach", num_envs=2, image_size=SMALL, seed=0, episode_length=3)
+    collector = Collector(env, policy=None, frames_per_batch=2 * 7, total_frames=2 * 7)
+    batch = next(iter(collector))
+    collector.shutdown()
+    truncated = batch["next", "truncated"][..., 0]
+    assert truncated[0].nonzero().ravel().tolist() == [2, 5]
+    # the step after a truncation starts from a fresh reset: progress restarted, new goal
+    goal = batch["state"][0, :, 21:24]
+    assert not torch.allclose(goal[2], goal[3]) and torch.allclose(goal[3], goal[4])
+    assert batch["pixels"].shape == (2, 7, 3, SMALL, SMALL)
+
+
+def test_overview_camera_and_bad_camera_name():
+    env = make_env("FrankaReach", num_envs=1, image_size=SMALL, seed=0)
+    env.reset()
+    picture = env.render_camera("overview", 48)
+    assert picture.shape == (48, 48, 3) and picture.std() > 10
+    with pytest.raises(ValueError, match="overview"):
+        env.render_camera("nope")
+    env.close()

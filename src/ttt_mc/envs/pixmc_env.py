@@ -189,7 +189,8 @@ class PixMCEnv(EnvBase):
             "success": self._column(self.success, torch.bool),
         }
         if self._renderer is not None:
-            pixels = torch.from_numpy(self._renderer.pixels.copy()).permute(0, 3, 1, 2)
+            # one copy: the shared buffer is reused by the next render, and CHW should be contiguous
+            pixels = torch.from_numpy(self._renderer.pixels).permute(0, 3, 1, 2).contiguous()
             obs["pixels"] = pixels.to(self.device)
         return TensorDict(obs, batch_size=self.batch_size, device=self.device)
 
