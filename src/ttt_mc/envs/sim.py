@@ -40,8 +40,8 @@ class BatchSim:
         self._xmat = self.batch.bind("xmat")
         self._xquat = self.batch.bind("xquat")
         self._sensordata = self.batch.bind("sensordata")
-        self._q_adr = np.array([self._joint(j).qposadr[0] for j in robot.joint_names])
-        self._dof_adr = np.array([self._joint(j).dofadr[0] for j in robot.joint_names])
+        self._q_adr = np.array([model.joint(j).qposadr[0] for j in robot.joint_names])
+        self._dof_adr = np.array([model.joint(j).dofadr[0] for j in robot.joint_names])
         self._act_ids = np.array([model.actuator(a).id for a in robot.actuator_names])
         self._arm_sensor_adr = np.array(
             [model.sensor(ARM_CONTACT_SENSOR_PREFIX + b).adr[0] for b in robot.arm_link_bodies]
@@ -49,9 +49,6 @@ class BatchSim:
         self.lower = np.asarray(robot.lower)
         self.upper = np.asarray(robot.upper)
         self.batch.forward()
-
-    def _joint(self, name: str):
-        return self.model.joint(name)
 
     # --- robot ----------------------------------------------------------------------------------------------
     @property
