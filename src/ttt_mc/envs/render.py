@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing as mp
 import os
+import weakref
 from multiprocessing import shared_memory
 
 import mujoco
@@ -103,6 +104,7 @@ class RenderPool:
             proc.start()
             self._conns.append(parent)
             self._procs.append(proc)
+        self._finalizer = weakref.finalize(self, _shutdown, self._conns, self._procs, self._shm)
         for conn in self._conns:
             _expect_ok(conn.recv())
 
@@ -118,24 +120,36 @@ class RenderPool:
             _expect_ok(conn.recv())
 
     def close(self) -> None:
-        for conn in self._conns:
-            with contextlib.suppress(BrokenPipeError, OSError):
-                conn.send(None)
-        for proc in self._procs:
-            proc.join(timeout=5)
-            if proc.is_alive():
-                proc.terminate()
-        self._procs.clear()
-        del self.state, self.pixels, self._mask
-        for shm in self._shm:
+        """Stop the workers and free the shared memory (also runs when the pool is garbage-collected)."""
+        self.state = self.pixels = self._mask = None
+        self._finalizer()
+
+
+def _shutdown(conns, procs, shms) -> None:
+    for conn in conns:
+        with contextlib.suppress(BrokenPipeError, OSError):
+            conn.send(None)
+    for proc in procs:
+        proc.join(timeout=5)
+        if proc.is_alive():
+            proc.terminate()
+    for shm in shms:
+        with contextlib.suppress(BufferError):  # arrays over the buffer may live on; freed with them
             shm.close()
-            shm.unlink()
-        self._shm.clear()
+        shm.unlink()
 
 
 def _expect_ok(reply: object) -> None:
     if reply != "ok":
         raise RuntimeError(f"render worker failed: {reply}")
+
+
+def _next_command(conn) -> str | None:
+    """The next command, or None when the parent asked to stop or went away."""
+    try:
+        return conn.recv()
+    except EOFError:
+        return None
 
 
 def _worker_main(model, camera, size, shm_names, shapes, lo, hi, conn) -> None:
@@ -149,7 +163,7 @@ def _worker_main(model, camera, size, shm_names, shapes, lo, hi, conn) -> None:
         )
         frames = FrameRenderer(model, camera, size)
         conn.send("ok")
-        while conn.recv() is not None:
+        while _next_command(conn) is not None:
             try:
                 ids = lo + np.flatnonzero(mask[lo:hi])
                 out = np.empty((len(ids), size, size, 3), dtype=np.uint8)
