@@ -18,13 +18,21 @@ also drives the Kuka arm. The grasping state machines open and close a parallel 
 from __future__ import annotations
 
 import enum
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
+import torch
+from tensordict import TensorDictBase
+from torchrl.envs.utils import step_mdp
 
 from ttt_mc.envs import constants as C
 from ttt_mc.envs.robot import RobotDescription
+from ttt_mc.envs.tasks.pick import FRANKA_GOAL_HEIGHT as PICK_GOAL_HEIGHT
+
+if TYPE_CHECKING:
+    from ttt_mc.envs.pixmc_env import PixMCEnv
 
 NUM_ARM_JOINTS = 7  # Franka and iiwa7 both list their 7 arm joints first
 IK_DAMPING = 0.05  # DLS damping: bounds the step near singularities
@@ -43,6 +51,7 @@ ALIGNED = 0.15  # radians: hand orientation close enough to descend
 CLOSE_STEPS = 15  # control steps with the gripper closing before lifting (0.04 m at 0.0125 m/step + squeeze)
 LOST_GRASP = 0.06  # metres between grasp point and object that means the object was dropped
 GRIP_OPEN, GRIP_CLOSE = 1.0, -1.0
+PULL_LEAD = 0.02  # metres: how far ahead of the drawer handle the grasp point is aimed while pulling
 
 
 def _unit(v: Sequence[float]) -> np.ndarray:
@@ -68,9 +77,9 @@ def rotation_error(current: np.ndarray, desired: np.ndarray) -> np.ndarray:
 def closest_frame(
     current: np.ndarray, approach: Sequence[float], closings: Sequence[Sequence[float]]
 ) -> np.ndarray:
-    """Of the frames ``frame(approach, +-c)`` for each candidate finger axis ``c``, the one nearest ``current``.
+    """Of the frames ``frame(approach, +-c)`` per candidate finger axis ``c``, the one nearest ``current``.
 
-    A parallel gripper is symmetric under a half turn about its approach axis (and a cube under quarter turns),
+    A parallel gripper is symmetric under a half turn about its approach axis (a cube under quarter turns),
     so several hand orientations grasp equally well; the nearest one avoids needless wrist spins.
     """
     options = [frame(approach, sign * np.asarray(c, float)) for c in closings for sign in (1.0, -1.0)]
@@ -127,16 +136,30 @@ class DifferentialIK:
         mujoco.mj_jacBody(self.model, self._data, None, self._jr, self.hand_id)
         return np.vstack([jp, ROT_WEIGHT * self._jr[:, self.arm_dofs]])
 
-    def delta_q(self, q: np.ndarray, pos: np.ndarray, rot: np.ndarray | None = None) -> np.ndarray:
-        """Arm joint change moving the grasp point towards ``pos`` (and the hand towards ``rot``) from ``q``."""
+    def delta_q(
+        self,
+        q: np.ndarray,
+        pos: np.ndarray,
+        rot: np.ndarray | None = None,
+        free_axis: Sequence[float] | None = None,
+    ) -> np.ndarray:
+        """Arm joint change moving the grasp point towards ``pos`` (and the hand towards ``rot``) from ``q``.
+
+        ``free_axis`` (world) leaves rotations about that axis unconstrained, e.g. pitching about a
+        drawer handle the fingers are wrapped around.
+        """
         self.load(q)
         err = np.asarray(pos, float) - self.grasp_point()
         norm = np.linalg.norm(err)
         if norm > MAX_CART_STEP:
             err *= MAX_CART_STEP / norm
-        if rot is not None:
-            err = np.concatenate([err, ROT_WEIGHT * rotation_error(self.hand_rotation(), rot)])
         jac = self._jacobian(rot is not None)
+        if rot is not None:
+            err_r = rotation_error(self.hand_rotation(), rot)
+            if free_axis is not None:
+                keep = np.eye(3) - np.outer(_unit(free_axis), _unit(free_axis))
+                err_r, jac[3:] = keep @ err_r, keep @ jac[3:]
+            err = np.concatenate([err, ROT_WEIGHT * err_r])
         pinv = jac.T @ np.linalg.inv(jac @ jac.T + IK_DAMPING**2 * np.eye(jac.shape[0]))
         null = (np.eye(self.arm_dofs.size) - pinv @ jac) @ (
             NULLSPACE_GAIN * (self.posture - q[:NUM_ARM_JOINTS])
@@ -180,12 +203,14 @@ class _ArmPolicy:
     def reset(self) -> None:
         self.mirror = None
 
-    def _act(self, state: np.ndarray, pos: np.ndarray, rot: np.ndarray | None, grip: float) -> np.ndarray:
+    def _act(
+        self, state: np.ndarray, pos: np.ndarray, rot: np.ndarray | None, grip: float, free_axis=None
+    ) -> np.ndarray:
         q = unscale_q(state[: self.robot.num_dofs], self.robot)
         if self.mirror is None:  # first step of an episode: the env set its target to the reset q
             self.mirror = TargetMirror(self.robot, q)
         arm = slice(0, NUM_ARM_JOINTS)
-        act = self.mirror.action_towards(q[arm] + LEAD * self.ik.delta_q(q, pos, rot), arm)
+        act = self.mirror.action_towards(q[arm] + LEAD * self.ik.delta_q(q, pos, rot, free_axis), arm)
         act[NUM_ARM_JOINTS:] = grip
         self.mirror.apply(act)
         return act
@@ -216,6 +241,9 @@ class Phase(enum.Enum):
 class _GraspPolicy(_ArmPolicy):
     """Approach a pre-grasp point, move in, close the gripper, then carry: the shared state machine."""
 
+    carry_free_axis: tuple[float, float, float] | None = None  # orientation left free while carrying
+    at_target = AT_TARGET  # grasp-point tolerance before closing
+
     def reset(self) -> None:
         super().reset()
         self.phase, self.rot, self.closing_steps = Phase.APPROACH, None, 0
@@ -226,7 +254,7 @@ class _GraspPolicy(_ArmPolicy):
         aligned = np.linalg.norm(rotation_error(self.ik.hand_rotation(), self.rot)) < ALIGNED
         if self.phase is Phase.APPROACH and aligned and np.linalg.norm(here - pre) < AT_TARGET:
             self.phase = Phase.DESCEND
-        elif self.phase is Phase.DESCEND and np.linalg.norm(here - grasp) < AT_TARGET:
+        elif self.phase is Phase.DESCEND and np.linalg.norm(here - grasp) < self.at_target:
             self.phase, self.closing_steps = Phase.CLOSE, 0
         elif self.phase is Phase.CLOSE:
             self.closing_steps += 1
@@ -245,7 +273,9 @@ class _GraspPolicy(_ArmPolicy):
             Phase.CLOSE: (grasp, GRIP_CLOSE),
             Phase.CARRY: (carry_to, GRIP_CLOSE),
         }[self.phase]
-        return self._act(state, pos, self.rot, grip)
+        return self._act(
+            state, pos, self.rot, grip, self.carry_free_axis if self.phase is Phase.CARRY else None
+        )
 
 
 class PickPlacePolicy(_GraspPolicy):
@@ -270,15 +300,90 @@ class PickPlacePolicy(_GraspPolicy):
 
 
 class DrawerPolicy(_GraspPolicy):
-    """Grasp the drawer handle from the front (fingers closing vertically), then pull it open along +x."""
+    """Grasp the drawer handle from the front (fingers closing vertically), then pull it open along +x.
 
-    def __init__(self, model, robot, handle_slice: slice, pull: float = 0.45) -> None:
+    While pulling, the hand may pitch about the handle's axis (world y): with the gripper kept horizontal the
+    arm runs out of reach near its base before the drawer is 0.32 m open.
+    """
+
+    carry_free_axis = None
+    at_target = 0.004  # the bar is only 14 mm deep: close the fingers only once they are well around it
+
+    def __init__(self, model, robot, handle_slice: slice) -> None:
         super().__init__(model, robot, posture=FRANKA_READY_POSTURE)
-        self.handle_slice, self.pull = handle_slice, pull
+        self.handle_slice = handle_slice
 
     def __call__(self, state: np.ndarray) -> np.ndarray:
         handle = state[self.handle_slice]
         if self.rot is None:
             self.rot = closest_frame(self.hand_rotation(state), (-1, 0, 0), [(0, 0, 1)])
-        pull_to = handle + (MAX_CART_STEP * 2, 0.0, 0.0)  # keep pulling; the drawer stops at its limit
+        # Aim just ahead of the handle, never of the hand: a target that runs away from a lagging drawer
+        # would slide the fingers off the bar. The drawer stops at its limit.
+        pull_to = handle + (PULL_LEAD, 0.0, 0.0)
         return self._grasp_act(state, handle, handle + (PRE_PULL_DISTANCE, 0.0, 0.0), pull_to)
+
+
+def _slice(start: int, width: int = 3) -> slice:
+    return slice(start, start + width)
+
+
+def _franka_policies(model: mujoco.MjModel, robot: RobotDescription) -> dict[str, Callable[[], _ArmPolicy]]:
+    """Per-task factories; oracle slices follow the spec layouts (proprio prefix of 2 * num_dofs)."""
+    p = 2 * robot.num_dofs
+    return {
+        "FrankaReach": lambda: ReachPolicy(model, robot, goal_slice=_slice(p + 3)),
+        "FrankaCabinet": lambda: DrawerPolicy(model, robot, handle_slice=_slice(p + 6)),
+        "FrankaPick": lambda: PickPlacePolicy(
+            model, robot, _slice(p + 6), lambda s: np.array([s[p + 6], s[p + 7], PICK_GOAL_HEIGHT])
+        ),
+        "FrankaMove": lambda: PickPlacePolicy(model, robot, _slice(p + 6), lambda s: s[_slice(p + 9)]),
+    }
+
+
+class ScriptedController:
+    """One scripted policy per env of a :class:`~ttt_mc.envs.pixmc_env.PixMCEnv`, acting on the oracle state.
+
+    ``controller(td)`` writes ``td["action"]`` from ``td["state"]``; call :meth:`reset` with the ids of envs
+    that start a new episode.
+    """
+
+    def __init__(self, env: PixMCEnv) -> None:
+        factories = _franka_policies(env.model, env.robot)
+        if env.task.name not in factories:
+            raise ValueError(f"no scripted controller for {env.task.name!r}; available: {sorted(factories)}")
+        self.policies = [factories[env.task.name]() for _ in range(env.num_envs)]
+        self.device = env.device
+        self.reset()
+
+    def reset(self, ids: Sequence[int] | None = None) -> None:
+        for i in range(len(self.policies)) if ids is None else ids:
+            self.policies[i].reset()
+
+    def __call__(self, td: TensorDictBase) -> TensorDictBase:
+        states = td["state"].detach().cpu().numpy().astype(np.float64)
+        actions = np.stack([policy(s) for policy, s in zip(self.policies, states, strict=True)])
+        td["action"] = torch.as_tensor(actions, dtype=torch.float32, device=self.device)
+        return td
+
+
+def run_scripted_episode(env: PixMCEnv, max_steps: int | None = None) -> np.ndarray:
+    """Run one episode per env under :class:`ScriptedController`; (N,) bool success flags.
+
+    An env's flag is read when its episode ends (any termination) or after ``max_steps`` (default: the
+    episode length), whichever comes first; later steps of a finished env do not count.
+    """
+    controller = ScriptedController(env)
+    td = env.reset()
+    success = np.zeros(env.num_envs, dtype=bool)
+    finished = np.zeros(env.num_envs, dtype=bool)
+    for _ in range(max_steps or env.episode_length):
+        td = env.step(controller(td))
+        nxt = td["next"]
+        done = nxt["done"].reshape(-1).cpu().numpy() & ~finished
+        flags = nxt["success"].reshape(-1).cpu().numpy()
+        success[done] = flags[done]
+        finished |= done
+        if finished.all():
+            return success
+        td = step_mdp(td)
+    return success | (flags & ~finished)

@@ -15,12 +15,18 @@ closed, the four props back in the drawer.
   failure:  none beyond the common arm contact (which includes arm-cabinet contact)
   oracle:   proprio(18) + lf(3) + rf(3) + h(3) + h - lf(3) + h - rf(3) + to_goal(1) = 34
 
-The props are part of the scene and the reset (as in PixMC) but of no reward. ``reset_cabinet``,
-``handle_pos`` and ``drawer_opening`` are robot-agnostic, for the Kuka variant.
+The props are part of the scene and the reset (as in PixMC) but of no reward.
+
+Departure (physics): the cabinet scenes use elliptic friction cones and ``impratio`` 10. With MuJoCo's default
+pyramidal cones and impratio 1, soft-contact creep lets the 14 mm handle bar slide out of a pinch grasp under
+a sustained pull, so the drawer could hardly be opened by grasping (PhysX has no such creep).
+
+``add_cabinet_scene``, ``reset_cabinet``, ``handle_pos`` and ``drawer_opening`` are robot-agnostic (Kuka).
 """
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 from ttt_mc.envs.assets import cabinet, objects
@@ -45,6 +51,16 @@ GOAL_DIST_REWARD_SCALE = 6.0
 OPEN_POSE_REWARD_SCALE = 3.0
 GOAL_BONUS_REWARD_SCALE = 2.0
 ACTION_PENALTY_SCALE = 0.01
+
+
+HANDLE_GRIP_IMPRATIO = 10.0  # ours: see the module docstring
+
+
+def add_cabinet_scene(spec: mujoco.MjSpec) -> None:
+    """The cabinet and its props, plus the contact settings a pinch grasp on its handle needs."""
+    spec.option.impratio = HANDLE_GRIP_IMPRATIO
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    cabinet.add_cabinet(spec)
 
 
 def reset_cabinet(sim: BatchSim, ids: np.ndarray, rng: np.random.Generator) -> None:
@@ -101,7 +117,7 @@ def _franka_cabinet_state(sim: BatchSim) -> np.ndarray:
 FRANKA_CABINET = TaskSpec(
     name="FrankaCabinet",
     add_robot=add_franka,
-    add_props=cabinet.add_cabinet,
+    add_props=add_cabinet_scene,
     episode_length=500,
     reset_props=reset_cabinet,
     reward_terms={
