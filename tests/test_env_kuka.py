@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from ttt_mc.envs import constants as C
-from ttt_mc.envs.assets import kuka
+from ttt_mc.envs.assets import cabinet, kuka, objects
 from ttt_mc.envs.assets.scene import add_table, compile_scene, new_scene
 
 
@@ -210,7 +210,7 @@ def _place(env, q: np.ndarray | None = None) -> np.ndarray:
     return q
 
 
-@pytest.mark.parametrize("name", ["kuka_reach"])
+@pytest.mark.parametrize("name", ["kuka_reach", "kuka_cabinet", "kuka_pick", "kuka_move"])
 def test_kuka_env_specs(name):
     from torchrl.envs.utils import check_env_specs
 
@@ -221,6 +221,12 @@ def test_kuka_env_specs(name):
     td = env.reset()
     assert td["proprio"].shape == (2, 46) and env.action_spec.shape == (2, 23)
     assert td["pixels"].shape == (2, 3, 16, 16)
+    assert td["state"].shape == (
+        2,
+        {"kuka_reach": 55, "kuka_cabinet": 77, "kuka_pick": 77, "kuka_move": 82}[name],
+    )
+    assert env.episode_length == (200 if name == "kuka_reach" else 500)
+    assert not env.sim.arm_contact().any(), "reset poses touch nothing"
     env.close()
 
 
@@ -314,3 +320,127 @@ def test_scripted_ik_solves_kuka_reach():
         assert not td["terminated"].any()
     assert td["success"].all()
     env.close()
+
+
+def _set_cube(env, pos: np.ndarray) -> None:
+    ids = np.arange(env.num_envs)
+    env.sim.set_joint_qpos("object_joint", ids, objects.free_pose(pos))
+    env.sim.forward(ids)
+
+
+def _tips(env) -> list[np.ndarray]:
+    return [env.sim.site_pos(s).copy() for s in ("index_tip", "middle_tip", "ring_tip", "thumb_tip")]
+
+
+def _tip_terms(point: np.ndarray, tips: list[np.ndarray], dist_min: float) -> np.ndarray:
+    inv = [1.0 / (0.04 + np.maximum(np.linalg.norm(point - t, axis=1), dist_min)) for t in tips]
+    return 0.04 * (inv[0] + inv[1] + inv[2]) + 0.08 * inv[3]
+
+
+@pytest.mark.parametrize("name", ["kuka_pick", "kuka_move"])
+def test_kuka_pick_move_oracle_and_reward_by_hand(name):
+    env = _kuka_env(name)
+    env.reset()
+    _place(env)
+    cube = np.array([[0.55, 0.05, 0.80], [0.45, -0.1, 0.43]])  # env 0 lifted at the pick goal, env 1 resting
+    _set_cube(env, cube)
+    goal = np.array([[0.55, 0.05, 0.75], [0.6, 0.1, 0.7]])
+    if name == "kuka_move":
+        env.sim.set_mocap_pos("goal", np.arange(2), goal)
+        env.sim.forward(np.arange(2))
+    tips, cube = _tips(env), env.sim.body_pos("object").copy()
+    state = env._observation()["state"].numpy()
+    np.testing.assert_allclose(state[:, :46], env.proprio(), atol=1e-6)
+    palm = cube if name == "kuka_pick" else goal  # PixMC's "palm" slot bug
+    np.testing.assert_allclose(state[:, 46:49], palm, atol=1e-6)
+    np.testing.assert_allclose(state[:, 49:61], np.concatenate(tips, axis=1), atol=1e-6)
+    np.testing.assert_allclose(state[:, 61:64], cube, atol=1e-6)
+    if name == "kuka_pick":
+        np.testing.assert_allclose(state[:, 64:76], np.concatenate([cube - t for t in tips], 1), atol=1e-6)
+        np.testing.assert_allclose(state[:, 76], 0.8 - cube[:, 2], atol=1e-6)
+        og_d = np.abs(0.8 - cube[:, 2])
+    else:
+        np.testing.assert_allclose(state[:, 64:67], goal, atol=1e-6)
+        np.testing.assert_allclose(state[:, 67:79], np.concatenate([cube - t for t in tips], 1), atol=1e-6)
+        np.testing.assert_allclose(state[:, 79:82], goal - cube, atol=1e-6)
+        og_d = np.linalg.norm(goal - cube, axis=1)
+    above = (cube[:, 2] - 0.43 > 0.02).astype(float)
+    action = np.full((2, 23), -0.2)
+    expected = (
+        _tip_terms(cube, tips, 0.03)
+        + 4.0 * 0.5 * above
+        + 1.28 * above / (0.04 + og_d)
+        + 4.0 * 0.5 * (og_d <= 0.06)
+        - 0.01 * 23 * 0.04
+    )
+    np.testing.assert_allclose(env.task.reward(env.sim, action), expected, rtol=1e-9)
+    radius = 0.1 if name == "kuka_pick" else 0.0675
+    np.testing.assert_array_equal(env.task.success(env.sim), og_d <= radius)
+    assert env.task.success(env.sim).tolist() == [True, False]
+    env.close()
+
+
+def test_kuka_move_success_radius_and_hold_rule():
+    """og_d = 0.065 is inside the success radius 0.0675 but outside the 0.06 bonus; success needs 10 steps."""
+    env = _kuka_env("kuka_move", num_envs=1)
+    td = env.reset()
+    cube = env.sim.body_pos("object").copy()
+    for step in range(1, 11):
+        env.sim.set_mocap_pos("goal", np.arange(1), cube + [0.0, 0.0, 0.065])
+        td["action"] = torch.zeros(1, 23)
+        td = env.step(td)["next"]
+        assert td["success"].item() == (step >= 10)
+    assert env.task.reward_terms["height_bonus_reward"](env.sim, np.zeros((1, 23))).item() == 0.0
+    env.close()
+
+
+def test_kuka_pick_drop_termination_threshold():
+    env = _kuka_env("kuka_pick")
+    td = env.reset()
+    _set_cube(env, np.array([[0.5, 0.0, 0.43 - 0.065], [0.5, 0.0, 0.43 - 0.055]]))
+    np.testing.assert_array_equal(env.task.failure(env.sim), [True, False])
+    _set_cube(env, np.array([[1.5, 0.0, 0.03], [0.5, 0.0, 0.43]]))  # env 0: on the floor beside the table
+    td["action"] = torch.zeros(2, 23)
+    out = env.step(td)["next"]
+    assert out["terminated"].ravel().tolist() == [True, False]
+    env.close()
+
+
+def test_kuka_cabinet_oracle_reward_and_success_by_hand():
+    env = _kuka_env("kuka_cabinet")
+    env.reset()
+    _place(env)
+    ids = np.arange(2)
+    env.sim.set_joint_qpos(cabinet.DRAWER_JOINT, ids, np.array([[0.33], [0.2]]))
+    env.sim.forward(ids)
+    tips, h = _tips(env), env.sim.site_pos(cabinet.NAMES.handle_site).copy()
+    opening = np.array([0.33, 0.2])
+    state = env._observation()["state"].numpy()
+    np.testing.assert_allclose(state[:, 46:49], env.sim.body_pos(cabinet.NAMES.props[-1]), atol=1e-6)
+    np.testing.assert_allclose(state[:, 49:61], np.concatenate(tips, axis=1), atol=1e-6)
+    np.testing.assert_allclose(state[:, 61:64], h, atol=1e-6)
+    np.testing.assert_allclose(state[:, 64:76], np.concatenate([h - t for t in tips], 1), atol=1e-6)
+    np.testing.assert_allclose(state[:, 76], 0.4 - opening, atol=1e-6)
+    expected = (
+        _tip_terms(h, tips, 0.008)
+        + 2.0 * 0.5 * (opening > 0.01)
+        + 6.0 * opening
+        + 2.0 * 0.5 * (opening >= 0.3)
+        - 0.01 * 23 * 1.0
+    )
+    np.testing.assert_allclose(env.task.reward(env.sim, np.ones((2, 23))), expected, rtol=1e-9)
+    assert min(np.linalg.norm(h - t, axis=1).min() for t in tips) > 0.1, "the hand is far from the handle"
+    assert env.task.success(env.sim).tolist() == [True, False], "the hand need not be at the handle"
+    env.close()
+
+
+def test_kuka_pick_options_and_self_collision():
+    env = _kuka_env("kuka_pick", object="can", distractor="color")
+    assert env.model.body("distractor") is not None
+    g = env.model.body("iiwa7_link_2").geomadr[0]
+    assert env.model.geom_conaffinity[g] & env.model.geom_contype[g], "Kuka Pick/Move/Cabinet self-collide"
+    env.close()
+    reach = _kuka_env("kuka_reach")
+    g = reach.model.body("iiwa7_link_2").geomadr[0]
+    assert not reach.model.geom_conaffinity[g] & reach.model.geom_contype[g], "KukaReach does not"
+    reach.close()

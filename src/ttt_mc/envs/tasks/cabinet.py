@@ -1,4 +1,4 @@
-"""Cabinet family (spec 2.2 FrankaCabinet): open the top drawer of a Sektion-like cabinet.
+"""Cabinet family (spec 2.2 FrankaCabinet, 2.6 KukaCabinet): open the top drawer of a Sektion-like cabinet.
 
 FrankaCabinet: Franka + cabinet (no table), cabinet at (0.05, 0, 0.45) + U(+-0.075, +-0.075, +-0.05), drawer
 closed, the four props back in the drawer.
@@ -25,9 +25,10 @@ import numpy as np
 
 from ttt_mc.envs.assets import cabinet, objects
 from ttt_mc.envs.assets.franka import add_franka
+from ttt_mc.envs.assets.kuka import add_kuka_self_colliding
 from ttt_mc.envs.sim import BatchSim
 from ttt_mc.envs.tasks.base import TaskSpec, action_penalty, uniform_around
-from ttt_mc.envs.tasks.pick import fingertips
+from ttt_mc.envs.tasks.pick import fingertips, kuka_tip_dist_reward, kuka_tips
 
 CABINET_POS_DELTA = (0.075, 0.075, 0.05)  # spec: cabinet_pos_delta
 DRAWER_FULL_OPEN = cabinet.DRAWER_RANGE[1]  # 0.4 m: to_goal = 0.4 - open
@@ -127,3 +128,55 @@ FRANKA_CABINET = TaskSpec(
 )
 
 TASKS = {FRANKA_CABINET.name: FRANKA_CABINET}
+
+
+# --- KukaCabinet (spec 2.6) ---------------------------------------------------------------------------------
+# KukaCabinet: FrankaCabinet's scene and reset with the Kuka (self-collision on, collision filter 0).
+#   d_f = max(|h - tip_f|, 0.008) for f = index, middle, ring, thumb;  open = drawer opening
+#   reward:   0.04 sum_{index, middle, ring} 1/(0.04 + d_f)       finger_dist_reward
+#             + 0.08 / (0.04 + d_thumb)                         thumb_dist_reward
+#             + 2.0 * 0.5 [open > 0.01]                         open_bonus_reward
+#             + 6.0 open                                        goal_dist_reward
+#             + 2.0 * 0.5 [open >= 0.3]                         goal_bonus_reward
+#             - 0.01 sum(a^2)                                   action_penalty
+#             (PixMC's around_handle and open_pose terms have scale 0.0 for the Kuka and are left out)
+#   success:  open >= 0.32 held 10 consecutive steps. As in the code, being at the handle is NOT required.
+#   failure:  none beyond the common arm contact;   episode: 500 steps
+#   oracle:   proprio(46) + "palm"(3) + index, middle, ring, thumb(12) + h(3) + h - each tip(12)
+#             + (0.4 - open)(1) = 77;  "palm" is PixMC's last rigid body, here the last prop (see pick.py)
+KUKA_HANDLE_DIST_MIN = 0.008
+KUKA_SUCCESS_OPEN = 0.8 * DRAWER_FULL_OPEN  # 0.32
+
+
+def _kuka_cabinet_state(sim: BatchSim) -> np.ndarray:
+    tips, h = kuka_tips(sim), handle_pos(sim)
+    palm = sim.body_pos(cabinet.NAMES.props[-1])  # PixMC's "palm" bug: the last rigid body, the last prop
+    to_goal = DRAWER_FULL_OPEN - drawer_opening(sim)
+    return np.concatenate([palm, *tips, h, *(h - tip for tip in tips), to_goal[:, None]], axis=1)
+
+
+KUKA_CABINET = TaskSpec(
+    name="kuka_cabinet",
+    add_robot=add_kuka_self_colliding,
+    add_props=cabinet.add_cabinet,
+    episode_length=500,
+    reset_props=reset_cabinet,
+    reward_terms={
+        **kuka_tip_dist_reward(handle_pos, KUKA_HANDLE_DIST_MIN),
+        "open_bonus_reward": lambda sim, a: (
+            OPEN_BONUS_REWARD_SCALE * 0.5 * (drawer_opening(sim) > FRANKA_OPEN_MIN)
+        ),
+        "goal_dist_reward": lambda sim, a: GOAL_DIST_REWARD_SCALE * drawer_opening(sim),
+        "goal_bonus_reward": lambda sim, a: (
+            GOAL_BONUS_REWARD_SCALE
+            * 0.5
+            * (DRAWER_FULL_OPEN - drawer_opening(sim) <= FRANKA_GOAL_BONUS_TO_GOAL)
+        ),
+        "action_penalty": action_penalty(ACTION_PENALTY_SCALE),
+    },
+    success=lambda sim: drawer_opening(sim) >= KUKA_SUCCESS_OPEN,
+    task_state=_kuka_cabinet_state,
+    task_state_dim=31,
+)
+
+TASKS[KUKA_CABINET.name] = KUKA_CABINET

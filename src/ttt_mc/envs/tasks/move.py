@@ -1,4 +1,4 @@
-"""Move family (spec 2.4 FrankaMove): carry the cube to a goal sphere.
+"""Move family (spec 2.4 FrankaMove, 2.8 KukaMove): carry the cube to a goal sphere.
 
 FrankaMove: FrankaPick's scene plus a (visual-only) goal sphere.
   reset:    cube as FrankaPick;  goal = (0.5, 0, 0.7) + U(+-0.1, +-0.2, +-0.1)
@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 
 from ttt_mc.envs.assets.franka import add_franka
+from ttt_mc.envs.assets.kuka import add_kuka_self_colliding
 from ttt_mc.envs.assets.scene import add_goal
 from ttt_mc.envs.sim import BatchSim
 from ttt_mc.envs.tasks.base import SuccessRule, TaskSpec, uniform_around
@@ -26,10 +27,14 @@ from ttt_mc.envs.tasks.pick import (
     FRANKA_DROP_THRESHOLD,
     FRANKA_HEIGHT_BONUS_RADIUS,
     FRANKA_SCENE,
+    KUKA_DROP_THRESHOLD,
+    KUKA_SCENE,
     ObjectScene,
     dropped,
     fingertips,
     franka_object_rewards,
+    kuka_object_rewards,
+    kuka_tips,
     object_options,
     object_pos,
 )
@@ -79,3 +84,52 @@ def franka_move(scene: ObjectScene = FRANKA_SCENE) -> TaskSpec:
 
 FRANKA_MOVE = franka_move()
 TASKS = {FRANKA_MOVE.name: FRANKA_MOVE}
+
+
+# --- KukaMove (spec 2.8) ------------------------------------------------------------------------------------
+# KukaMove: KukaPick's scene (6 cm cube, self-collision on) plus the goal sphere.
+#   reset:    cube as KukaPick;  goal = (0.5, 0, 0.7) + U(+-0.1, +-0.2, +-0.1)
+#   reward:   KukaPick's terms and constants, with og_d = |goal - cube| (3-D)
+#   success:  og_d <= 0.0675 held 10 consecutive steps (the bonus radius is 0.06: both as in the code)
+#   failure:  cube dropped (z0 - cube_z > 0.06);   episode: 500 steps
+#   oracle:   proprio(46) + "palm"(3) + the 4 tips(12) + cube(3) + goal(3) + cube - each tip(12)
+#             + goal - cube(3) = 82;  "palm" is PixMC's last rigid body, here the goal sphere (see pick.py)
+KUKA_GOAL_INIT = FRANKA_GOAL_INIT  # spec: the same goal_pos_init / goal_pos_delta as FrankaMove
+KUKA_GOAL_DELTA = FRANKA_GOAL_DELTA
+KUKA_MOVE_SUCCESS_RADIUS = 0.0675
+
+
+def _kuka_move_state(sim: BatchSim) -> np.ndarray:
+    tips, obj, goal = kuka_tips(sim), object_pos(sim), sim.mocap_pos(GOAL)
+    palm = goal  # PixMC's "palm" bug: the last rigid body, here the goal sphere
+    return np.concatenate([palm, *tips, obj, goal, *(obj - tip for tip in tips), goal - obj], axis=1)
+
+
+def kuka_move(scene: ObjectScene = KUKA_SCENE) -> TaskSpec:
+    """KukaMove with the given object scene (the plain task by default)."""
+
+    def add_props(spec: mujoco.MjSpec) -> None:
+        scene.add_props(spec)
+        add_goal(spec, KUKA_GOAL_INIT)
+
+    def reset_props(sim: BatchSim, ids: np.ndarray, rng: np.random.Generator) -> None:
+        scene.reset(sim, ids, rng)
+        sim.set_mocap_pos(GOAL, ids, uniform_around(rng, KUKA_GOAL_INIT, KUKA_GOAL_DELTA, len(ids)))
+
+    return TaskSpec(
+        name="kuka_move",
+        add_robot=add_kuka_self_colliding,
+        add_props=add_props,
+        episode_length=500,
+        reset_props=reset_props,
+        reward_terms=kuka_object_rewards(scene, _goal_dist),
+        success=lambda sim: _goal_dist(sim) <= KUKA_MOVE_SUCCESS_RADIUS,
+        task_state=_kuka_move_state,
+        task_state_dim=36,
+        failure=dropped(scene, KUKA_DROP_THRESHOLD),
+        options=object_options(kuka_move, scene),
+    )
+
+
+KUKA_MOVE = kuka_move()
+TASKS[KUKA_MOVE.name] = KUKA_MOVE

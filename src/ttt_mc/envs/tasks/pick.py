@@ -1,4 +1,4 @@
-"""Pick family (spec 2.3 FrankaPick), plus the object scene and reward shared with the Move family.
+"""Pick family (spec 2.3 FrankaPick, 2.7 KukaPick), plus the object scene and rewards shared with Move.
 
 FrankaPick: lift the cube to the height 0.8.
   reset:    cube at (0.5 + U+-0.1, U+-0.2, 0.4225), upright, at rest
@@ -29,6 +29,7 @@ import numpy as np
 from ttt_mc.envs import constants as C
 from ttt_mc.envs.assets import objects
 from ttt_mc.envs.assets.franka import add_franka
+from ttt_mc.envs.assets.kuka import add_kuka_self_colliding
 from ttt_mc.envs.assets.scene import add_table
 from ttt_mc.envs.sim import BatchSim
 from ttt_mc.envs.tasks.base import RewardTerm, TaskSpec, action_penalty
@@ -196,3 +197,107 @@ def franka_pick(scene: ObjectScene = FRANKA_SCENE) -> TaskSpec:
 
 FRANKA_PICK = franka_pick()
 TASKS = {FRANKA_PICK.name: FRANKA_PICK}
+
+
+# --- KukaPick (spec 2.7) and the Kuka helpers shared with KukaMove and KukaCabinet -------------------------
+# KukaPick: lift the 6 cm cube to the height 0.8; the Kuka collides with itself here (collision filter 0).
+#   reset:    cube at (0.5 + U+-0.1, U+-0.2, 0.43), upright, at rest
+#   reward:   d_f = max(|cube - tip_f|, 0.03), f = index, middle, ring, thumb;  og_d = |0.8 - cube_z|;
+#             above = [cube_z - z0 > 0.02]
+#             0.04 sum_{index, middle, ring} 1/(0.04 + d_f) + 0.08 / (0.04 + d_thumb) + 4.0 * 0.5 above
+#             + 1.28 above / (0.04 + og_d) + 4.0 * 0.5 [og_d <= 0.06] - 0.01 sum(a^2)
+#   success:  og_d <= 0.1 held 10 consecutive steps;   episode: 500 steps
+#   failure:  z0 - cube_z > 0.06
+#   oracle:   proprio(46) + "palm"(3) + index, middle, ring, thumb(12) + cube(3) + cube - each tip(12)
+#             + (0.8 - cube_z)(1) = 77
+# The "palm" slot reproduces PixMC's bug (spec 1.7): it looks up a body "link_palm" that does not exist and so
+# reads the env's last rigid body. That is the cube in KukaPick, the goal sphere in KukaMove and the last prop
+# in KukaCabinet. With a distractor (our option) the slot keeps the target object, as without one.
+KUKA_GOAL_HEIGHT = 0.8
+KUKA_TIP_DIST_MIN = 0.03
+KUKA_DIST_EPS = 0.04
+KUKA_FINGER_DIST_SCALE = 0.04  # index, middle and ring each
+KUKA_THUMB_DIST_SCALE = 0.08
+KUKA_LIFT_THRESHOLD = 0.02
+KUKA_LIFT_BONUS_SCALE = 4.0
+KUKA_HEIGHT_DIST_SCALE = 1.28
+KUKA_HEIGHT_BONUS_SCALE = 4.0
+KUKA_HEIGHT_BONUS_RADIUS = 0.06
+KUKA_ACTION_PENALTY = 0.01
+KUKA_PICK_SUCCESS_RADIUS = 0.25 * (KUKA_GOAL_HEIGHT - TABLE_TOP)  # = 0.1
+KUKA_DROP_THRESHOLD = 0.06
+
+
+def kuka_tips(sim: BatchSim) -> list[np.ndarray]:
+    """Index, middle, ring and thumb fingertip points (spec 1.7), (N, 3) each."""
+    return [sim.site_pos(site) for site in sim.robot.fingertip_sites]
+
+
+def kuka_tip_dist_reward(point: Callable[[BatchSim], np.ndarray], dist_min: float) -> dict[str, RewardTerm]:
+    """The Kuka fingertip terms: 0.04 sum over index/middle/ring and 0.08 for the thumb of
+    1/(0.04 + max(|point - tip|, dist_min))."""
+
+    def inverse_dists(sim: BatchSim) -> list[np.ndarray]:
+        dists = (np.linalg.norm(point(sim) - tip, axis=1) for tip in kuka_tips(sim))
+        return [1.0 / (KUKA_DIST_EPS + np.maximum(d, dist_min)) for d in dists]
+
+    return {
+        "finger_dist_reward": lambda sim, a: KUKA_FINGER_DIST_SCALE * sum(inverse_dists(sim)[:3]),
+        "thumb_dist_reward": lambda sim, a: KUKA_THUMB_DIST_SCALE * inverse_dists(sim)[3],
+    }
+
+
+def kuka_object_rewards(
+    scene: ObjectScene, goal_dist: Callable[[BatchSim], np.ndarray]
+) -> dict[str, RewardTerm]:
+    """The KukaPick/KukaMove reward terms; only ``goal_dist`` (og_d) differs between the two."""
+
+    def above(sim: BatchSim) -> np.ndarray:
+        return (object_pos(sim)[:, 2] - scene.z0 > KUKA_LIFT_THRESHOLD).astype(float)
+
+    return {
+        **kuka_tip_dist_reward(object_pos, KUKA_TIP_DIST_MIN),
+        "lift_bonus_reward": lambda sim, a: KUKA_LIFT_BONUS_SCALE * 0.5 * above(sim),
+        "height_dist_reward": lambda sim, a: (
+            KUKA_HEIGHT_DIST_SCALE * above(sim) / (KUKA_DIST_EPS + goal_dist(sim))
+        ),
+        "height_bonus_reward": lambda sim, a: (
+            KUKA_HEIGHT_BONUS_SCALE * 0.5 * (goal_dist(sim) <= KUKA_HEIGHT_BONUS_RADIUS)
+        ),
+        "action_penalty": action_penalty(KUKA_ACTION_PENALTY),
+    }
+
+
+def _kuka_height_dist(sim: BatchSim) -> np.ndarray:
+    return np.abs(KUKA_GOAL_HEIGHT - object_pos(sim)[:, 2])
+
+
+def _kuka_pick_state(sim: BatchSim) -> np.ndarray:
+    tips, obj = kuka_tips(sim), object_pos(sim)
+    palm = obj  # PixMC's "palm" bug: the last rigid body, here the cube
+    to_goal = KUKA_GOAL_HEIGHT - obj[:, 2:]
+    return np.concatenate([palm, *tips, obj, *(obj - tip for tip in tips), to_goal], axis=1)
+
+
+KUKA_SCENE = ObjectScene(objects.KUKA_CUBE_EDGE)
+
+
+def kuka_pick(scene: ObjectScene = KUKA_SCENE) -> TaskSpec:
+    """KukaPick with the given object scene (the plain task by default)."""
+    return TaskSpec(
+        name="kuka_pick",
+        add_robot=add_kuka_self_colliding,
+        add_props=scene.add_props,
+        episode_length=500,
+        reset_props=scene.reset,
+        reward_terms=kuka_object_rewards(scene, _kuka_height_dist),
+        success=lambda sim: _kuka_height_dist(sim) <= KUKA_PICK_SUCCESS_RADIUS,
+        task_state=_kuka_pick_state,
+        task_state_dim=31,
+        failure=dropped(scene, KUKA_DROP_THRESHOLD),
+        options=object_options(kuka_pick, scene),
+    )
+
+
+KUKA_PICK = kuka_pick()
+TASKS[KUKA_PICK.name] = KUKA_PICK
