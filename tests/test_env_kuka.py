@@ -192,9 +192,6 @@ def test_adding_a_second_kuka_is_refused():
 
 
 # --- Kuka tasks ---------------------------------------------------------------------------------------------
-SPEED = C.CONTROL_DT * C.ACTION_SCALE  # radians of target change per unit action (Kuka speed scale 1)
-
-
 def _kuka_env(name: str, num_envs: int = 2, **kwargs):
     from ttt_mc.envs import make_env
 
@@ -279,43 +276,19 @@ def test_kuka_reach_terminates_on_arm_contact_and_times_out():
     env.close()
 
 
-class _IndexTipIK:
-    """Minimal damped-least-squares IK on the arm joints that moves a fingertip site towards a point. It
-    replays the env's target integration so the action aims the drive target ``lead`` times ahead of q."""
-
-    def __init__(self, env, site: str, lead: float = 6.0, damping: float = 0.05, max_step: float = 0.02):
-        self.env, self.site, self.lead, self.damping, self.max_step = env, site, lead, damping, max_step
-        self.data = mujoco.MjData(env.model)
-        self.dofs = [env.model.joint(j).dofadr[0] for j in env.robot.joint_names[:7]]
-        self.targets = env.sim.q.copy()  # right after a reset the drive target is the measured pose
-
-    def action(self, point: np.ndarray) -> np.ndarray:
-        env, model, data = self.env, self.env.model, self.data
-        site = model.site(self.site).id
-        q, actions, jac = env.sim.q, np.zeros((env.num_envs, 23)), np.zeros((3, model.nv))
-        for i in range(env.num_envs):
-            for name, value in zip(env.robot.joint_names, q[i], strict=True):
-                data.joint(name).qpos[0] = value
-            mujoco.mj_kinematics(model, data)
-            mujoco.mj_comPos(model, data)
-            mujoco.mj_jacSite(model, data, jac, None, site)
-            err = point[i] - data.site_xpos[site]
-            err *= min(1.0, self.max_step / max(np.linalg.norm(err), 1e-9))
-            j = jac[:, self.dofs]
-            dq = j.T @ np.linalg.solve(j @ j.T + self.damping**2 * np.eye(3), err)
-            actions[i, :7] = (q[i, :7] + self.lead * dq - self.targets[i, :7]) / SPEED
-        actions = np.clip(actions, -1.0, 1.0)
-        self.targets = np.clip(self.targets + SPEED * actions, env.sim.lower, env.sim.upper)
-        return actions
-
-
 @pytest.mark.slow
 def test_scripted_ik_solves_kuka_reach():
+    """The tasks' damped-least-squares reach policy, on the index fingertip, from the oracle state."""
+    from ttt_mc.envs.scripted import ReachPolicy
+
     env = _kuka_env("kuka_reach", num_envs=8)
     td = env.reset()
-    ik = _IndexTipIK(env, "index_tip")
+    goal = slice(49, 52)  # oracle layout: proprio(46), index(3), goal(3), goal - index(3)
+    policies = [ReachPolicy(env.model, env.robot, goal, sites=["index_tip"]) for _ in range(env.num_envs)]
     for _ in range(120):
-        td["action"] = torch.as_tensor(ik.action(env.sim.mocap_pos("goal")), dtype=torch.float32)
+        state = td["state"].numpy()
+        actions = np.stack([p(s) for p, s in zip(policies, state, strict=True)])
+        td["action"] = torch.as_tensor(actions, dtype=torch.float32)
         td = env.step(td)["next"]
         assert not td["terminated"].any()
     assert td["success"].all()
