@@ -73,7 +73,9 @@ THUMB_RANGE = ((0.279, 1.571), (-0.332, 1.152), (-0.279, 1.728), (-0.279, 1.763)
 
 ARM_RGBA = (1.0, 0.423, 0.039, 1.0)  # URDF materials: orange links, grey base and flange
 ARM_DARK_RGBA = (0.4, 0.4, 0.4, 1.0)
-HAND_RGBA = (0.2, 0.2, 0.2, 1.0)
+# The URDF's hand grey is 0.2; under our scene lights 0.55 gives the reference images' brightness (mean hand
+# pixel 49 vs 48 in kuka_ego_1.png). The green fingertips keep the URDF colour (57 vs 61).
+HAND_RGBA = (0.55, 0.55, 0.55, 1.0)
 TIP_RGBA = (0.0, 0.5, 0.0, 1.0)
 
 HALF_PI, PI = 1.57079632679, 3.14159265359  # the URDF's rounding
