@@ -389,7 +389,9 @@ def test_kuka_cabinet_oracle_reward_and_success_by_hand():
     tips, h = _tips(env), env.sim.site_pos(cabinet.NAMES.handle_site).copy()
     opening = np.array([0.33, 0.2])
     state = env._observation()["state"].numpy()
-    np.testing.assert_allclose(state[:, 46:49], env.sim.body_pos(cabinet.NAMES.props[-1]), atol=1e-6)
+    closed_drawer = env.sim.body_pos(cabinet.NAMES.drawer) - opening[:, None] * [1.0, 0.0, 0.0]
+    last_prop = closed_drawer + [cabinet.PROP_GRID_OFFSET, cabinet.PROP_GRID_OFFSET, 0.0]  # PixMC's last one
+    np.testing.assert_allclose(state[:, 46:49], last_prop, atol=1e-6)  # the "palm" slot bug
     np.testing.assert_allclose(state[:, 49:61], np.concatenate(tips, axis=1), atol=1e-6)
     np.testing.assert_allclose(state[:, 61:64], h, atol=1e-6)
     np.testing.assert_allclose(state[:, 64:76], np.concatenate([h - t for t in tips], 1), atol=1e-6)

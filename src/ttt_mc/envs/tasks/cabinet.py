@@ -146,11 +146,14 @@ TASKS = {FRANKA_CABINET.name: FRANKA_CABINET}
 #             + (0.4 - open)(1) = 77;  "palm" is PixMC's last rigid body, here the last prop (see pick.py)
 KUKA_HANDLE_DIST_MIN = 0.008
 KUKA_SUCCESS_OPEN = 0.8 * DRAWER_FULL_OPEN  # 0.32
+# PixMC creates the props row by row from the drawer offset (-0.045, -0.045): its last rigid body is the
+# prop at (+0.045, +0.045). Found by offset, not by our creation order.
+KUKA_PALM_PROP = cabinet.NAMES.props[int(np.argmax(cabinet.prop_positions(np.zeros(3))[:, :2].sum(axis=1)))]
 
 
 def _kuka_cabinet_state(sim: BatchSim) -> np.ndarray:
     tips, h = kuka_tips(sim), handle_pos(sim)
-    palm = sim.body_pos(cabinet.NAMES.props[-1])  # PixMC's "palm" bug: the last rigid body, the last prop
+    palm = sim.body_pos(KUKA_PALM_PROP)  # PixMC's "palm" bug: its last rigid body, the last prop created
     to_goal = DRAWER_FULL_OPEN - drawer_opening(sim)
     return np.concatenate([palm, *tips, h, *(h - tip for tip in tips), to_goal[:, None]], axis=1)
 
