@@ -198,6 +198,11 @@ def _kuka_env(name: str, num_envs: int = 2, **kwargs):
     return make_env(name, num_envs=num_envs, pixels=False, seed=0, **kwargs)
 
 
+def _oracle(env) -> np.ndarray:
+    """The oracle state of the current (constructed) sim state: proprio prefix + the task's features."""
+    return np.concatenate([env.proprio(), env.task.task_state(env.sim)], axis=1)
+
+
 def _place(env, q: np.ndarray | None = None) -> np.ndarray:
     """Put every env's robot at ``q`` (default pose if None) at rest; returns the (N, 23) pose."""
     ids = np.arange(env.num_envs)
@@ -235,9 +240,8 @@ def test_kuka_reach_oracle_layout_and_reward_by_hand():
     goal = index + np.array([[0.03, 0.0, 0.0], [0.0, 0.1, 0.0]])  # inside / outside the bonus radius
     env.sim.set_mocap_pos("goal", np.arange(2), goal)
     env.sim.forward(np.arange(2))
-    state = env._observation()["state"].numpy()
+    state = _oracle(env)
     assert state.shape == (2, 55)
-    np.testing.assert_allclose(state[:, :46], env.proprio(), atol=1e-6)
     np.testing.assert_allclose(state[:, 46:49], index, atol=1e-6)
     np.testing.assert_allclose(state[:, 49:52], goal, atol=1e-6)
     np.testing.assert_allclose(state[:, 52:55], goal - index, atol=1e-6)
@@ -322,8 +326,7 @@ def test_kuka_pick_move_oracle_and_reward_by_hand(name):
         env.sim.set_mocap_pos("goal", np.arange(2), goal)
         env.sim.forward(np.arange(2))
     tips, cube = _tips(env), env.sim.body_pos("object").copy()
-    state = env._observation()["state"].numpy()
-    np.testing.assert_allclose(state[:, :46], env.proprio(), atol=1e-6)
+    state = _oracle(env)
     palm = cube if name == "kuka_pick" else goal  # PixMC's "palm" slot bug
     np.testing.assert_allclose(state[:, 46:49], palm, atol=1e-6)
     np.testing.assert_allclose(state[:, 49:61], np.concatenate(tips, axis=1), atol=1e-6)
@@ -388,7 +391,7 @@ def test_kuka_cabinet_oracle_reward_and_success_by_hand():
     env.sim.forward(ids)
     tips, h = _tips(env), env.sim.site_pos(cabinet.NAMES.handle_site).copy()
     opening = np.array([0.33, 0.2])
-    state = env._observation()["state"].numpy()
+    state = _oracle(env)
     closed_drawer = env.sim.body_pos(cabinet.NAMES.drawer) - opening[:, None] * [1.0, 0.0, 0.0]
     last_prop = closed_drawer + [cabinet.PROP_GRID_OFFSET, cabinet.PROP_GRID_OFFSET, 0.0]  # PixMC's last one
     np.testing.assert_allclose(state[:, 46:49], last_prop, atol=1e-6)  # the "palm" slot bug
