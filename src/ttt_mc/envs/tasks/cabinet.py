@@ -147,7 +147,7 @@ TASKS = {FRANKA_CABINET.name: FRANKA_CABINET}
 
 
 # --- KukaCabinet (spec 2.6) ---------------------------------------------------------------------------------
-# KukaCabinet: FrankaCabinet's scene and reset with the Kuka (self-collision on, collision filter 0).
+# KukaCabinet: FrankaCabinet's scene (contact settings included) and reset, with the self-colliding Kuka.
 #   d_f = max(|h - tip_f|, 0.008) for f = index, middle, ring, thumb;  open = drawer opening
 #   reward:   0.04 sum_{index, middle, ring} 1/(0.04 + d_f)       finger_dist_reward
 #             + 0.08 / (0.04 + d_thumb)                         thumb_dist_reward
@@ -177,7 +177,7 @@ def _kuka_cabinet_state(sim: BatchSim) -> np.ndarray:
 KUKA_CABINET = TaskSpec(
     name="kuka_cabinet",
     add_robot=add_kuka_self_colliding,
-    add_props=cabinet.add_cabinet,
+    add_props=add_cabinet_scene,
     episode_length=500,
     reset_props=reset_cabinet,
     reward_terms={
