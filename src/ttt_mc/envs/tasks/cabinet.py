@@ -161,6 +161,8 @@ TASKS = {FRANKA_CABINET.name: FRANKA_CABINET}
 #   oracle:   proprio(46) + "palm"(3) + index, middle, ring, thumb(12) + h(3) + h - each tip(12)
 #             + (0.4 - open)(1) = 77;  "palm" is PixMC's last rigid body, here the last prop (see pick.py)
 KUKA_HANDLE_DIST_MIN = 0.008
+# The drawer terms have FrankaCabinet's form and constants: the same functions are reused.
+KUKA_DRAWER_TERMS = ("open_bonus_reward", "goal_dist_reward", "goal_bonus_reward", "action_penalty")
 KUKA_SUCCESS_OPEN = 0.8 * DRAWER_FULL_OPEN  # 0.32
 # PixMC creates the props row by row from the drawer offset (-0.045, -0.045): its last rigid body is the
 # prop at (+0.045, +0.045). Found by offset, not by our creation order.
@@ -182,16 +184,7 @@ KUKA_CABINET = TaskSpec(
     reset_props=reset_cabinet,
     reward_terms={
         **kuka_tip_dist_reward(handle_pos, KUKA_HANDLE_DIST_MIN),
-        "open_bonus_reward": lambda sim, a: (
-            OPEN_BONUS_REWARD_SCALE * 0.5 * (drawer_opening(sim) > FRANKA_OPEN_MIN)
-        ),
-        "goal_dist_reward": lambda sim, a: GOAL_DIST_REWARD_SCALE * drawer_opening(sim),
-        "goal_bonus_reward": lambda sim, a: (
-            GOAL_BONUS_REWARD_SCALE
-            * 0.5
-            * (DRAWER_FULL_OPEN - drawer_opening(sim) <= FRANKA_GOAL_BONUS_TO_GOAL)
-        ),
-        "action_penalty": action_penalty(ACTION_PENALTY_SCALE),
+        **{term: FRANKA_CABINET.reward_terms[term] for term in KUKA_DRAWER_TERMS},
     },
     success=lambda sim: drawer_opening(sim) >= KUKA_SUCCESS_OPEN,
     task_state=_kuka_cabinet_state,
