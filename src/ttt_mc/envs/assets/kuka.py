@@ -289,10 +289,10 @@ _PALM = Link(
 )
 
 
-# Pairs MuJoCo's parent/child filter misses: the base on the floor, link_1 on the static link_0, and the
-# proximal links, which start inside the palm box (the thumb's also touches the mount behind it).
+# Pairs MuJoCo's parent/child filter misses (it ignores parents welded to the world): link_1 on the static
+# link_0, and the proximal links, which start inside the palm box (the thumb's also touches the mount behind
+# it). The base on the floor needs nothing: MuJoCo never collides two static bodies.
 _EXCLUDED_PAIRS = (
-    ("world", "iiwa7_link_0"),
     ("iiwa7_link_0", "iiwa7_link_1"),
     *((_PALM.name, f"{finger}_link_1") for finger in FINGERS),
     ("allegro_mount", "thumb_link_1"),
