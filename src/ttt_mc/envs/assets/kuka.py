@@ -24,7 +24,7 @@ Choices where Isaac Gym has no direct MuJoCo equivalent (the tests check the con
   (the other Kuka tasks). Palm/proximal-link pairs that overlap by construction are excluded.
 * **Wrist camera** in ``allegro_mount``: spec 1.6 orientation, the Franka's fovy (square pixels). Its offset
   (0.05, 0, 0.02) is *not* scaled: a camera is not part of the scaled actor in Isaac Gym, and the reference
-  fingertip rows fit better unscaled (mean tip row 92.4 unscaled, 94.7 scaled, reference 93.1).
+  fingertip rows fit better unscaled (mean tip row 92.3 unscaled, 94.7 scaled, reference 93.1).
 """
 
 from __future__ import annotations
