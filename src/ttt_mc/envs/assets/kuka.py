@@ -24,7 +24,7 @@ Choices where Isaac Gym has no direct MuJoCo equivalent (the tests check the con
   (the other Kuka tasks). Palm/proximal-link pairs that overlap by construction are excluded.
 * **Wrist camera** in ``allegro_mount``: spec 1.6 orientation, the Franka's fovy (square pixels). Its offset
   (0.05, 0, 0.02) is *not* scaled: a camera is not part of the scaled actor in Isaac Gym, and the reference
-  fingertip rows fit better unscaled (mean tip row 92.4 unscaled, 94.7 scaled, reference 93.1).
+  fingertip rows fit better unscaled (mean tip row 92.3 unscaled, 94.7 scaled, reference 93.1).
 """
 
 from __future__ import annotations
@@ -289,10 +289,10 @@ _PALM = Link(
 )
 
 
-# Pairs MuJoCo's parent/child filter misses: the base on the floor, link_1 on the static link_0, and the
-# proximal links, which start inside the palm box (the thumb's also touches the mount behind it).
+# Pairs MuJoCo's parent/child filter misses (it ignores parents welded to the world): link_1 on the static
+# link_0, and the proximal links, which start inside the palm box (the thumb's also touches the mount behind
+# it). The base on the floor needs nothing: MuJoCo never collides two static bodies.
 _EXCLUDED_PAIRS = (
-    ("world", "iiwa7_link_0"),
     ("iiwa7_link_0", "iiwa7_link_1"),
     *((_PALM.name, f"{finger}_link_1") for finger in FINGERS),
     ("allegro_mount", "thumb_link_1"),
