@@ -75,8 +75,8 @@ def test_wrist_camera_sees_fingers_and_hand_band(franka):
     assert (body_of[-4:] == hand).mean() > 0.95  # the full-width light band (reference rows 216-223)
     pad_geoms = [g for g in range(model.ngeom) if model.geom_rgba[g][0] < 0.1 and model.geom_bodyid[g] != 0]
     pad_rows = np.flatnonzero(np.isin(seg, pad_geoms).any(axis=1))
-    # reference pads span rows 154-196; our primitive pads are a few px off
-    assert abs(pad_rows.min() - 154) <= 8 and abs(pad_rows.max() - 196) <= 8
+    # reference pads span rows 154-196 (franka_camera.md section 2)
+    assert abs(pad_rows.min() - 154) <= 3 and abs(pad_rows.max() - 196) <= 3
 
 
 def test_wrist_image_bottom_is_gripper_colours(franka):
