@@ -25,7 +25,7 @@ SIZES = (64, 112, 224)
 def steps_per_second(num_envs: int, steps: int, workers: int, image_size: int | None) -> float:
     """Time ``steps`` batched steps (after 3 warm-up steps) with step_and_maybe_reset, as a collector does."""
     pixels = image_size is not None
-    env = make_env("FrankaReach", num_envs, image_size or 64, pixels=pixels, seed=0, num_workers=workers)
+    env = make_env("franka_reach", num_envs, image_size or 64, pixels=pixels, seed=0, num_workers=workers)
     try:
         td = env.reset()
         for i in range(steps + 3):

@@ -15,7 +15,7 @@ FK_TOLERANCE_M = 1e-3  # the spec rounds to 1 mm
 
 @pytest.fixture(scope="module")
 def franka():
-    model, robot = build_model(TASKS["FrankaReach"])
+    model, robot = build_model(TASKS["franka_reach"])
     data = mujoco.MjData(model)
     data.qpos[[model.joint(j).qposadr[0] for j in robot.joint_names]] = DEFAULT_QPOS
     mujoco.mj_forward(model, data)

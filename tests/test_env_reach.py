@@ -41,14 +41,14 @@ def _put_goal(env, offset):
 
 @pytest.fixture
 def state_env():
-    env = make_env("FrankaReach", num_envs=2, pixels=False, seed=0)
+    env = make_env("franka_reach", num_envs=2, pixels=False, seed=0)
     env.reset()
     yield env
     env.close()
 
 
 def test_check_env_specs_with_pixels():
-    env = make_env("FrankaReach", num_envs=2, image_size=SMALL, seed=0)
+    env = make_env("franka_reach", num_envs=2, image_size=SMALL, seed=0)
     check_env_specs(env)
     td = env.reset()
     assert td["pixels"].shape == (2, 3, SMALL, SMALL) and td["pixels"].dtype == torch.uint8
@@ -123,11 +123,11 @@ def test_action_integrates_from_previous_target_and_clamps(state_env):
 
 
 def test_timeout_truncates_after_exactly_episode_length_steps():
-    env = make_env("FrankaReach", num_envs=2, pixels=False, seed=0, episode_length=5)
+    env = make_env("franka_reach", num_envs=2, pixels=False, seed=0, episode_length=5)
     env.reset()
     truncated = [bool(_step(env, _zero(env))["truncated"][0]) for _ in range(5)]
     assert truncated == [False] * 4 + [True]
-    assert env.episode_length == 5 and make_env("FrankaReach", pixels=False).episode_length == 200
+    assert env.episode_length == 5 and make_env("franka_reach", pixels=False).episode_length == 200
 
 
 def test_arm_contact_terminates(state_env):
@@ -146,7 +146,7 @@ def test_arm_contact_terminates(state_env):
 
 
 def test_reset_noise_is_bounded_and_clamped():
-    env = make_env("FrankaReach", num_envs=256, pixels=False, seed=3)
+    env = make_env("franka_reach", num_envs=256, pixels=False, seed=3)
     env.reset()
     q, default = env.sim.q, np.asarray(env.robot.default_qpos)
     assert np.all(np.abs(q - default) <= C.RESET_NOISE + 1e-9)
@@ -171,13 +171,13 @@ def test_partial_reset_only_touches_masked_envs(state_env):
 
 
 def test_seeded_envs_repeat():
-    a, b = (make_env("FrankaReach", num_envs=3, pixels=False, seed=7) for _ in range(2))
+    a, b = (make_env("franka_reach", num_envs=3, pixels=False, seed=7) for _ in range(2))
     torch.testing.assert_close(a.reset()["state"], b.reset()["state"])
 
 
 @pytest.mark.slow
 def test_render_workers_match_single_process():
-    envs = [make_env("FrankaReach", num_envs=4, image_size=SMALL, seed=5, num_workers=w) for w in (1, 2)]
+    envs = [make_env("franka_reach", num_envs=4, image_size=SMALL, seed=5, num_workers=w) for w in (1, 2)]
     outs = [[env.reset()] for env in envs]
     actions = torch.rand(3, 4, 9) * 2 - 1
     for env, out in zip(envs, outs, strict=True):
@@ -192,21 +192,21 @@ def test_render_workers_match_single_process():
 
 
 def test_make_env_rejects_bad_arguments():
-    assert "FrankaReach" in TASK_NAMES
-    with pytest.raises(ValueError, match="FrankaReach"):
-        make_env("FrankaReech")
+    assert "franka_reach" in TASK_NAMES
+    with pytest.raises(ValueError, match="franka_reach"):
+        make_env("franka_reech")
     with pytest.raises(ValueError, match="colour"):
-        make_env("FrankaReach", colour="red")
+        make_env("franka_reach", colour="red")
     with pytest.raises(ValueError, match="num_envs"):
-        make_env("FrankaReach", num_envs=0)
+        make_env("franka_reach", num_envs=0)
     with pytest.raises(ValueError, match="image_size"):
-        make_env("FrankaReach", image_size=-1)
+        make_env("franka_reach", image_size=-1)
     with pytest.raises(ValueError, match="episode_length"):
-        make_env("FrankaReach", episode_length=0)
+        make_env("franka_reach", episode_length=0)
 
 
 def test_collector_auto_resets_finished_envs():
-    env = make_env("FrankaReach", num_envs=2, image_size=SMALL, seed=0, episode_length=3)
+    env = make_env("franka_reach", num_envs=2, image_size=SMALL, seed=0, episode_length=3)
     collector = Collector(env, policy=None, frames_per_batch=2 * 7, total_frames=2 * 7)
     batch = next(iter(collector))
     collector.shutdown()
@@ -219,7 +219,7 @@ def test_collector_auto_resets_finished_envs():
 
 
 def test_overview_camera_and_bad_camera_name():
-    env = make_env("FrankaReach", num_envs=1, image_size=SMALL, seed=0)
+    env = make_env("franka_reach", num_envs=1, image_size=SMALL, seed=0)
     env.reset()
     picture = env.render_camera("overview", 48)
     assert picture.shape == (48, 48, 3) and picture.std() > 10

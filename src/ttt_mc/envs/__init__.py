@@ -1,6 +1,6 @@
 """PixMC tasks re-created in MuJoCo, as batched TorchRL envs.
 
-    env = make_env("FrankaReach", num_envs=16, image_size=112, num_workers=2, seed=0)
+    env = make_env("franka_reach", num_envs=16, image_size=112, num_workers=2, seed=0)
     td = env.reset()            # pixels (N,3,H,W) uint8, proprio, state, success
     td = env.rand_step(td)      # action (N,A) in [-1,1] -> reward, done/terminated/truncated, success
 
@@ -9,7 +9,7 @@ Layout: ``assets/`` (MjSpec builders: robots, shared scene, props), ``tasks/`` (
 worker-process rendering), ``pixmc_env.py`` (the TorchRL env), ``factory.py`` (``make_env``),
 ``constants.py``.
 
-How to add a task (e.g. FrankaPick in tasks/pick.py):
+How to add a task (e.g. franka_pick in tasks/pick.py):
 1. Write props builders in ``assets/`` (``add_*(spec)``; give per-env randomised things a joint or a mocap
 body,
    since renderers only see qpos and mocap poses).
@@ -18,6 +18,7 @@ body,
    (summed), ``success`` (per-step condition), ``success_rule`` (HOLD or ANY), ``failure`` (extra
    termination), ``task_state`` + ``task_state_dim`` (oracle features after the proprio prefix).
 3. Export ``TASKS = {spec.name: spec, ...}`` from the family file and merge it in ``tasks/__init__.py``.
+   Names are snake_case (robot_task): franka_reach, franka_cabinet, ..., kuka_move (also the Hydra names).
 A new robot builder returns a ``RobotDescription`` (robot.py) and reuses ``assets/spec_utils`` collision bits.
 """
 

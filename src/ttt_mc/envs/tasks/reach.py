@@ -45,7 +45,7 @@ def _franka_reach_state(sim: BatchSim) -> np.ndarray:
 
 
 FRANKA_REACH = TaskSpec(
-    name="FrankaReach",
+    name="franka_reach",
     add_robot=add_franka,
     add_props=_add_reach_props,
     episode_length=200,
