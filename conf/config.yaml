@@ -8,7 +8,6 @@ defaults:
 
 seed: 0
 device: auto          # auto | cpu | cuda | cuda:N
-threads: null         # torch intra-op threads; null keeps torch's default
 resume: null          # path of a run folder (or its checkpoint.pt) to continue
 progress: true        # tqdm progress bar
 autocast: true        # bf16 autocast for the encoder where the hardware multiplies bf16 fast

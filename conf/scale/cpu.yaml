@@ -6,3 +6,4 @@ image_size: 64
 iterations: 150
 num_workers: 2
 checkpoint_every: 10
+threads: 1            # torch threads: 2 OpenMP threads spin against the render workers and collapse

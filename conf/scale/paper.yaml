@@ -6,3 +6,4 @@ image_size: 224
 iterations: null      # null: the task's PixMC iteration count (500 for Reach)
 num_workers: 1
 checkpoint_every: 50
+threads: null         # torch's default

@@ -77,8 +77,8 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
     validate_config(cfg)
     run = RunDir(run_dir)
     device = resolve_device(cfg.device)
-    if cfg.threads:
-        torch.set_num_threads(int(cfg.threads))
+    if cfg.scale.threads:
+        torch.set_num_threads(int(cfg.scale.threads))
     seed_everything(cfg.seed)
 
     # ---- models first: a bad encoder name or checkpoint fails before any environment starts ----
