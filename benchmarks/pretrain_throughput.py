@@ -5,7 +5,7 @@ reports which fraction of it MAE training reaches, counting FLOPs analytically: 
 patches, encoder blocks on the visible tokens plus cls, decoder on all tokens plus cls, times 3 for
 forward + backward. Elementwise work (norms, GELU, softmax, AdamW) is not counted. Runs in under a minute.
 
-    PYTHONPATH=src python benchmarks/pretrain_throughput.py [--threads N]
+    PYTHONPATH=src python benchmarks/pretrain_throughput.py [--threads N]  # default 1 thread
 
 The last line is ``mae_tiny_train_imgs_per_s_224=<number>``.
 """
@@ -27,6 +27,9 @@ BATCH = {112: 64, 224: 32}
 TIMED_STEPS = 4
 MATMUL_SIZE = 2048
 MATMUL_REPEATS = 10
+# One thread by default: on a shared 2-core machine two OpenMP threads wait on each other and run 5-10x
+# slower than one (measured 2.5 vs 21.6 img/s at 224 px while other jobs ran).
+DEFAULT_THREADS = 1
 
 
 def block_flops(tokens: int, width: int, mlp_ratio: float) -> float:
@@ -77,9 +80,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
+    parser.add_argument(
+        "--threads", type=int, default=DEFAULT_THREADS, help="torch threads; 0 = torch's choice"
+    )
     args = parser.parse_args()
-    if args.threads is not None:
+    if args.threads > 0:
         torch.set_num_threads(args.threads)
     bf16 = bf16_supported("cpu")
     peak = matmul_peak(torch.bfloat16 if bf16 else torch.float32)
