@@ -28,5 +28,5 @@ out_dir: null  # null = Hydra's run directory
 resume: null  # a checkpoint written by an earlier run
 export: null  # also write the final weights here (decoder included, no optimiser state)
 export_dtype: float32  # float16 halves the exported file
-threads: null  # torch.set_num_threads; null = torch's default
+threads: null  # torch.set_num_threads; null = torch default. Use 1 on a shared CPU: 2 busy OpenMP threads crawl
 device: cpu
