@@ -36,8 +36,9 @@ def builtin_mae():
 
 
 def split_state(state: dict) -> tuple[dict, dict]:
-    encoder = {k: v for k, v in state.items() if k.startswith("encoder.")}
-    decoder = {k: v for k, v in state.items() if not k.startswith("encoder.")}
+    """Official MAE key layout: decoder_* and mask_token belong to the decoder, the rest to the encoder."""
+    decoder = {k: v for k, v in state.items() if k.startswith(("decoder_", "mask_token"))}
+    encoder = {k: v for k, v in state.items() if k not in decoder}
     return encoder, decoder
 
 
@@ -65,8 +66,8 @@ def test_ttt_changes_the_encoder_and_not_the_decoder(tmp_path):
     encoder0, decoder0 = split_state(builtin_mae().state_dict())
     assert_same(decoder, decoder0)
     moved = [key for key in encoder if not torch.equal(encoder[key], encoder0[key])]
-    assert "encoder.blocks.0.attn.qkv.weight" in moved and "encoder.patch_embed.proj.weight" in moved
-    assert "encoder.pos_embed" not in moved, "the sin-cos position embedding is fixed"
+    assert "blocks.0.attn.qkv.weight" in moved and "patch_embed.proj.weight" in moved
+    assert "pos_embed" not in moved, "the sin-cos position embedding is fixed"
 
 
 def test_oracle_needs_no_encoder_and_writes_a_run_folder(tmp_path):
