@@ -21,7 +21,6 @@ import logging
 import os
 import pickle
 import re
-import tempfile
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,6 +29,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from ttt_mc._io import atomic_torch_save
 from ttt_mc.models.mae import MaskedAutoencoderViT, ViTEncoder, ViTSize, sincos_pos_embed, vit_size
 
 log = logging.getLogger(__name__)
@@ -40,7 +40,6 @@ BUILTIN_PATH = Path(__file__).resolve().parents[1] / "assets" / "mae_vit_tiny_na
 IGNORED_PREFIXES = ("head.", "fc_norm.", "pre_logits.")
 DECODER_PREFIXES = ("decoder_", "mask_token")
 WRAPPER_PREFIXES = {"module.model.": "mae-lite", "model.": "mae-lite", "module.": "mae"}
-CHECKPOINT_FILE_MODE = 0o644
 SINCOS_MATCH_ATOL = 2e-3  # fp16-saved sin-cos values still match
 
 
@@ -264,18 +263,7 @@ def save_mae_checkpoint(
 
     ``dtype`` (e.g. ``torch.float16``) casts floating-point weights to shrink the file.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     state = mae.state_dict()
     if dtype is not None:
         state = {k: v.to(dtype) if v.is_floating_point() else v for k, v in state.items()}
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save({"model": state, **extra}, f)
-        os.chmod(tmp, CHECKPOINT_FILE_MODE)  # mkstemp creates 0600
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_torch_save({"model": state, **extra}, path)
