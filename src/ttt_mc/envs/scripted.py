@@ -37,11 +37,12 @@ if TYPE_CHECKING:
 NUM_ARM_JOINTS = 7  # Franka and iiwa7 both list their 7 arm joints first
 IK_DAMPING = 0.05  # DLS damping: bounds the step near singularities
 ROT_WEIGHT = 0.3  # metres per radian when orientation and position errors are solved together
-NULLSPACE_GAIN = 0.1  # pull towards a preferred posture in the Jacobian's null space
+NULLSPACE_GAIN = 0.05  # pull towards a preferred posture in the Jacobian's null space
 # Franka's usual "ready" pose (elbow up, hand pointing down along the base's +x): the posture the grasping
 # policies prefer, so the elbow stays clear of the table. PixMC's default pose points the hand sideways.
 FRANKA_READY_POSTURE = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
 MAX_CART_STEP = 0.02  # metres: the position error used per step is clipped to this (a speed limit)
+CARRY_MAX_STEP = 0.008  # slower while holding something, so it does not slip out of the fingers
 LEAD = 6.0  # drive target = q + LEAD * dq, compensating the PD drive's lag (see module docstring)
 
 APPROACH_HEIGHT = 0.1  # pre-grasp point above the object
@@ -141,29 +142,24 @@ class DifferentialIK:
         q: np.ndarray,
         pos: np.ndarray,
         rot: np.ndarray | None = None,
-        free_axis: Sequence[float] | None = None,
+        max_step: float = MAX_CART_STEP,
     ) -> np.ndarray:
         """Arm joint change moving the grasp point towards ``pos`` (and the hand towards ``rot``) from ``q``.
 
-        ``free_axis`` (world) leaves rotations about that axis unconstrained, e.g. pitching about a
-        drawer handle the fingers are wrapped around.
+        The position error is clipped to ``max_step`` metres, which bounds the hand's speed.
         """
         self.load(q)
         err = np.asarray(pos, float) - self.grasp_point()
         norm = np.linalg.norm(err)
-        if norm > MAX_CART_STEP:
-            err *= MAX_CART_STEP / norm
+        if norm > max_step:
+            err *= max_step / norm
         jac = self._jacobian(rot is not None)
         if rot is not None:
-            err_r = rotation_error(self.hand_rotation(), rot)
-            if free_axis is not None:
-                keep = np.eye(3) - np.outer(_unit(free_axis), _unit(free_axis))
-                err_r, jac[3:] = keep @ err_r, keep @ jac[3:]
-            err = np.concatenate([err, ROT_WEIGHT * err_r])
+            err = np.concatenate([err, ROT_WEIGHT * rotation_error(self.hand_rotation(), rot)])
         pinv = jac.T @ np.linalg.inv(jac @ jac.T + IK_DAMPING**2 * np.eye(jac.shape[0]))
-        null = (np.eye(self.arm_dofs.size) - pinv @ jac) @ (
-            NULLSPACE_GAIN * (self.posture - q[:NUM_ARM_JOINTS])
-        )
+        # Exact null-space projector (undamped pseudo-inverse): the posture pull must not leak into the task.
+        null_space = np.eye(self.arm_dofs.size) - np.linalg.pinv(jac, rcond=1e-3) @ jac
+        null = null_space @ (NULLSPACE_GAIN * (self.posture - q[:NUM_ARM_JOINTS]))
         return pinv @ err + null
 
 
@@ -204,13 +200,18 @@ class _ArmPolicy:
         self.mirror = None
 
     def _act(
-        self, state: np.ndarray, pos: np.ndarray, rot: np.ndarray | None, grip: float, free_axis=None
+        self,
+        state: np.ndarray,
+        pos: np.ndarray,
+        rot: np.ndarray | None,
+        grip: float,
+        max_step: float = MAX_CART_STEP,
     ) -> np.ndarray:
         q = unscale_q(state[: self.robot.num_dofs], self.robot)
         if self.mirror is None:  # first step of an episode: the env set its target to the reset q
             self.mirror = TargetMirror(self.robot, q)
         arm = slice(0, NUM_ARM_JOINTS)
-        act = self.mirror.action_towards(q[arm] + LEAD * self.ik.delta_q(q, pos, rot, free_axis), arm)
+        act = self.mirror.action_towards(q[arm] + LEAD * self.ik.delta_q(q, pos, rot, max_step), arm)
         act[NUM_ARM_JOINTS:] = grip
         self.mirror.apply(act)
         return act
@@ -241,8 +242,8 @@ class Phase(enum.Enum):
 class _GraspPolicy(_ArmPolicy):
     """Approach a pre-grasp point, move in, close the gripper, then carry: the shared state machine."""
 
-    carry_free_axis: tuple[float, float, float] | None = None  # orientation left free while carrying
     at_target = AT_TARGET  # grasp-point tolerance before closing
+    keep_orientation_while_carrying = True
 
     def reset(self) -> None:
         super().reset()
@@ -273,17 +274,20 @@ class _GraspPolicy(_ArmPolicy):
             Phase.CLOSE: (grasp, GRIP_CLOSE),
             Phase.CARRY: (carry_to, GRIP_CLOSE),
         }[self.phase]
-        return self._act(
-            state, pos, self.rot, grip, self.carry_free_axis if self.phase is Phase.CARRY else None
-        )
+        carrying = self.phase is Phase.CARRY
+        rot = None if carrying and not self.keep_orientation_while_carrying else self.rot
+        return self._act(state, pos, rot, grip, CARRY_MAX_STEP if carrying else MAX_CART_STEP)
 
 
 class PickPlacePolicy(_GraspPolicy):
     """Top-down grasp of the object, then carry it so that its centre reaches a destination.
 
     ``destination(state)`` gives the place point: a height above the grasp point (FrankaPick) or the goal
-    sphere (FrankaMove).
+    sphere (FrankaMove). Once the object is held, the hand orientation is left free: a top-down hand cannot
+    reach the far, high goals of FrankaMove (the wrist would be out of reach), a tilted one can.
     """
+
+    keep_orientation_while_carrying = False
 
     def __init__(self, model, robot, object_slice: slice, destination) -> None:
         super().__init__(model, robot, posture=FRANKA_READY_POSTURE)
@@ -300,13 +304,8 @@ class PickPlacePolicy(_GraspPolicy):
 
 
 class DrawerPolicy(_GraspPolicy):
-    """Grasp the drawer handle from the front (fingers closing vertically), then pull it open along +x.
+    """Grasp the drawer handle from the front (fingers closing vertically), then pull it open along +x."""
 
-    While pulling, the hand may pitch about the handle's axis (world y): with the gripper kept horizontal the
-    arm runs out of reach near its base before the drawer is 0.32 m open.
-    """
-
-    carry_free_axis = None
     at_target = 0.004  # the bar is only 14 mm deep: close the fingers only once they are well around it
 
     def __init__(self, model, robot, handle_slice: slice) -> None:

@@ -37,6 +37,11 @@ BANANA_RADIUS, BANANA_ARC_RADIUS, BANANA_ARC_ANGLE, BANANA_SEGMENTS, BANANA_MASS
 DISTRACTOR_SIZE_SCALE = 4.0 / 3.0  # "size" distractor edge: 6 cm next to the Franka cube
 DISTRACTOR_GREEN = (0.13, 0.62, 0.24, 1.0)
 
+# MuJoCo's default pyramidal cones with impratio 1 let soft contacts creep: a pinched object slowly slides out
+# of the fingers under a sustained load (PhysX shows no such creep). Elliptic cones with impratio 10, the
+# setting MuJoCo recommends for grasping, hold it. [ours]
+GRASP_IMPRATIO = 10.0
+
 OBJECT_KINDS = ("cube", "box", "can", "mug", "banana")
 DISTRACTOR_KINDS = ("color", "shape", "size")
 
@@ -207,6 +212,12 @@ def distractor_shape(kind: str, cube_edge: float) -> ObjectShape:
     if kind == "size":
         return cube_shape(cube_edge * DISTRACTOR_SIZE_SCALE)
     raise ValueError(f"unknown distractor {kind!r}; expected one of {(None, *DISTRACTOR_KINDS)}")
+
+
+def use_grasp_contacts(spec: mujoco.MjSpec) -> None:
+    """Scene-wide contact settings under which pinch grasps hold (see GRASP_IMPRATIO)."""
+    spec.option.impratio = GRASP_IMPRATIO
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
 
 
 def add_free_object(spec: mujoco.MjSpec, name: str, shape: ObjectShape, pos: Sequence[float]) -> None:

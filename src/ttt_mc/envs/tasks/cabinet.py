@@ -17,9 +17,9 @@ closed, the four props back in the drawer.
 
 The props are part of the scene and the reset (as in PixMC) but of no reward.
 
-Departure (physics): the cabinet scenes use elliptic friction cones and ``impratio`` 10. With MuJoCo's default
-pyramidal cones and impratio 1, soft-contact creep lets the 14 mm handle bar slide out of a pinch grasp under
-a sustained pull, so the drawer could hardly be opened by grasping (PhysX has no such creep).
+Departure (physics): like the Pick/Move scenes, the cabinet scene uses elliptic friction cones and impratio
+10 (``objects.use_grasp_contacts``). With MuJoCo's defaults, soft-contact creep lets the 14 mm handle bar slide
+out of a pinch grasp under a sustained pull, so the drawer could hardly be opened by grasping.
 
 ``add_cabinet_scene``, ``reset_cabinet``, ``handle_pos`` and ``drawer_opening`` are robot-agnostic (Kuka).
 """
@@ -53,13 +53,9 @@ GOAL_BONUS_REWARD_SCALE = 2.0
 ACTION_PENALTY_SCALE = 0.01
 
 
-HANDLE_GRIP_IMPRATIO = 10.0  # ours: see the module docstring
-
-
 def add_cabinet_scene(spec: mujoco.MjSpec) -> None:
     """The cabinet and its props, plus the contact settings a pinch grasp on its handle needs."""
-    spec.option.impratio = HANDLE_GRIP_IMPRATIO
-    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    objects.use_grasp_contacts(spec)
     cabinet.add_cabinet(spec)
 
 

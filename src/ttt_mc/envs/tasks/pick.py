@@ -15,6 +15,9 @@ Options (make_env): ``object`` swaps the cube for a test-time object (``"box"``,
 differs from the cube in ``"color"``, ``"shape"`` or ``"size"``; it is rejection-sampled in the cube's reset
 region so the two never overlap. For a swapped object, "cube position" is the object's bounding-box centre and
 z0 is its own resting height, so the lift and drop thresholds mean the same as for the cube.
+
+Departure (physics): elliptic friction cones and impratio 10 (``objects.use_grasp_contacts``), so that a
+pinched object does not creep out of the fingers.
 """
 
 from __future__ import annotations
@@ -81,6 +84,7 @@ class ObjectScene:
 
     def add_props(self, spec: mujoco.MjSpec) -> None:
         """Table, the target body ``object`` and, if any, the body ``distractor`` (both free)."""
+        objects.use_grasp_contacts(spec)
         add_table(spec)
         x, y = OBJECT_POS_INIT
         objects.add_free_object(spec, OBJECT, self.target, (x, y, self.z0))
