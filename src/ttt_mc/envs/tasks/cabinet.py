@@ -17,9 +17,9 @@ closed, the four props back in the drawer.
 
 The props are part of the scene and the reset (as in PixMC) but of no reward.
 
-Departure (physics): like the Pick/Move scenes, the cabinet scene uses elliptic friction cones and impratio
-10 (``objects.use_grasp_contacts``). With MuJoCo's defaults, soft-contact creep lets the 14 mm handle bar slide
-out of a pinch grasp under a sustained pull, so the drawer could hardly be opened by grasping.
+Departure (physics): like the Pick/Move scenes, the cabinet scene uses elliptic friction cones and
+impratio 10 (``objects.use_grasp_contacts``). With MuJoCo's defaults, soft-contact creep lets the 14 mm handle
+bar slide out of a pinch grasp under a sustained pull, so the drawer could hardly be opened by grasping.
 
 ``add_cabinet_scene``, ``reset_cabinet``, ``handle_pos`` and ``drawer_opening`` are robot-agnostic (Kuka).
 """
