@@ -5,7 +5,11 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import check_env_specs
 
+from ttt_mc.envs import PixMCEnv, make_env
 from ttt_mc.envs.assets import cabinet, objects
 
 
@@ -91,3 +95,167 @@ def test_prop_positions_follow_the_cabinet() -> None:
     assert pos.shape == (2, 4, 3)
     np.testing.assert_allclose(pos[0] - pos[1], np.broadcast_to(offsets[0], (4, 3)))
     np.testing.assert_allclose(np.abs(pos[1, :, :2] - pos[1, :, :2].mean(0)), cabinet.PROP_GRID_OFFSET)
+
+
+# --- the three Franka task envs ---
+
+TASK_STATE_DIMS = {"FrankaCabinet": 34, "FrankaPick": 34, "FrankaMove": 39}
+
+
+def _env(name: str, n: int = 2, **options) -> PixMCEnv:
+    return make_env(name, n, pixels=False, seed=0, **options)
+
+
+@pytest.mark.parametrize("name", sorted(TASK_STATE_DIMS))
+def test_specs_dims_and_episode_length(name: str) -> None:
+    env = _env(name)
+    check_env_specs(env)
+    td = env.reset()
+    assert td["state"].shape == (2, TASK_STATE_DIMS[name])
+    assert td["proprio"].shape == (2, 18) and env.action_spec.shape == (2, 9)
+    assert env.episode_length == 500
+
+
+def _settle(env: PixMCEnv) -> None:
+    """Recompute kinematics after writing state directly (what reset does)."""
+    env.sim.forward(np.arange(env.num_envs))
+
+
+def _tips(env: PixMCEnv) -> tuple[np.ndarray, np.ndarray]:
+    return env.sim.site_pos("left_grasp").copy(), env.sim.site_pos("right_grasp").copy()
+
+
+def _place_object(env: PixMCEnv, pos) -> None:
+    n = env.num_envs
+    env.sim.set_joint_qpos("object_joint", np.arange(n), objects.free_pose(np.broadcast_to(pos, (n, 3))))
+    _settle(env)
+
+
+@pytest.mark.parametrize("name", ["FrankaPick", "FrankaMove"])
+def test_object_task_oracle_layout(name: str) -> None:
+    env = _env(name)
+    env.reset()
+    _place_object(env, (0.55, -0.1, 0.5))
+    state = env._observation()["state"].numpy().astype(float)
+    left, right = _tips(env)
+    obj = np.array([0.55, -0.1, 0.5])
+    np.testing.assert_allclose(state[:, 18:21], left, atol=1e-5)
+    np.testing.assert_allclose(state[:, 21:24], right, atol=1e-5)
+    np.testing.assert_allclose(state[:, 24:27], np.tile(obj, (2, 1)), atol=1e-5)
+    if name == "FrankaPick":
+        np.testing.assert_allclose(state[:, 27:30], obj - left, atol=1e-5)
+        np.testing.assert_allclose(state[:, 30:33], obj - right, atol=1e-5)
+        np.testing.assert_allclose(state[:, 33], 0.8 - 0.5, atol=1e-6)
+    else:
+        goal = env.sim.mocap_pos("goal")
+        np.testing.assert_allclose(state[:, 27:30], goal, atol=1e-5)
+        np.testing.assert_allclose(state[:, 30:33], obj - left, atol=1e-5)
+        np.testing.assert_allclose(state[:, 33:36], obj - right, atol=1e-5)
+        np.testing.assert_allclose(state[:, 36:39], goal - obj, atol=1e-5)
+
+
+def _finger_term(obj: np.ndarray, left: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """Hand computation of 0.08 * sum 1/(0.04 + max(d, 0.02)) over the two fingertips."""
+    d = [max(np.linalg.norm(obj - t), 0.02) for t in (left, right)]
+    return 0.08 * sum(1.0 / (0.04 + x) for x in d)
+
+
+def test_pick_reward_and_success_on_constructed_states() -> None:
+    env = _env("FrankaPick", 1)
+    env.reset()
+    action = np.full((1, 9), 0.5)
+    # resting on the table: only the fingertip term and the action penalty (9 * 0.25 * 0.01)
+    _place_object(env, (0.5, 0.0, 0.4225))
+    left, right = (t[0] for t in _tips(env))
+    expected = _finger_term(np.array([0.5, 0, 0.4225]), left, right) - 0.0225
+    assert env.task.reward(env.sim, action)[0] == pytest.approx(expected)
+    assert not env.task.success(env.sim)[0]
+    # held exactly at the goal height: lift 4*0.5, height distance 1.28/0.04, height bonus 4*0.5
+    _place_object(env, (0.5, 0.0, 0.8))
+    expected = _finger_term(np.array([0.5, 0, 0.8]), left, right) + 2.0 + 32.0 + 2.0 - 0.0225
+    assert env.task.reward(env.sim, action)[0] == pytest.approx(expected)
+    assert env.task.success(env.sim)[0]
+    # 9 cm below the goal: still a success (tolerance 0.1) but no height bonus
+    _place_object(env, (0.5, 0.0, 0.71))
+    expected = _finger_term(np.array([0.5, 0, 0.71]), left, right) + 2.0 + 1.28 / 0.13 - 0.0225
+    assert env.task.reward(env.sim, action)[0] == pytest.approx(expected)
+    assert env.task.success(env.sim)[0]
+
+
+def test_move_reward_and_single_step_success() -> None:
+    env = _env("FrankaMove", 1)
+    env.reset()
+    goal = env.sim.mocap_pos("goal")[0].copy()
+    _place_object(env, goal + (0.0, 0.0, 0.03))  # og_d = 0.03: bonus and success
+    left, right = (t[0] for t in _tips(env))
+    expected = _finger_term(goal + (0, 0, 0.03), left, right) + 2.0 + 1.28 / 0.07 + 2.0
+    assert env.task.reward(env.sim, np.zeros((1, 9)))[0] == pytest.approx(expected)
+    assert env.task.success(env.sim)[0]
+    # one step inside the radius is enough and stays true (sticky) after the object leaves
+    env._update_success(env.task.success(env.sim))
+    assert env.success[0]
+    _place_object(env, goal + (0.0, 0.0, 0.2))
+    env._update_success(env.task.success(env.sim))
+    assert env.success[0]
+
+
+def test_pick_success_needs_ten_consecutive_steps() -> None:
+    env = _env("FrankaPick", 1)
+    env.reset()
+    _place_object(env, (0.5, 0.0, 0.8))
+    for _ in range(9):
+        env._update_success(env.task.success(env.sim))
+    assert not env.success[0]
+    env._update_success(env.task.success(env.sim))
+    assert env.success[0]
+
+
+def test_cabinet_oracle_reward_and_success() -> None:
+    env = _env("FrankaCabinet", 1)
+    env.reset()
+    env.sim.set_joint_qpos(cabinet.DRAWER_JOINT, np.arange(1), np.array([[0.35]]))
+    _settle(env)
+    state = env._observation()["state"].numpy()[0].astype(float)
+    left, right = (t[0] for t in _tips(env))
+    h = env.sim.site_pos(cabinet.NAMES.handle_site)[0]
+    np.testing.assert_allclose(state[18:33], np.concatenate([left, right, h, h - left, h - right]), atol=1e-5)
+    assert state[33] == pytest.approx(0.05, abs=1e-6)
+    lfd, rfd = (max(np.linalg.norm(h - t), 0.008) for t in (left, right))
+    assert min(lfd, rfd) > 0.04  # the default pose is far from the handle: leave = 1
+    around = 0.5 * float((left[2] - h[2]) * (h[2] - right[2]) > 0)
+    expected = 0.06 * (1 / (0.016 + lfd) + 1 / (0.016 + rfd)) + around + 1.0 + 6.0 * 0.35 + 0.0 + 1.0
+    assert env.task.reward(env.sim, np.zeros((1, 9)))[0] == pytest.approx(expected)
+    assert not env.task.success(env.sim)[0]  # open enough, but the hand is not at the handle
+
+
+def _step_zero(env: PixMCEnv) -> TensorDict:
+    """One env step with a zero action (the robot holds still)."""
+    return env._step(TensorDict({"action": torch.zeros(env.num_envs, 9)}, [env.num_envs]))
+
+
+def test_timeout_truncates_at_the_episode_length() -> None:
+    env = _env("FrankaPick", 1, episode_length=3)
+    env.reset()
+    flags = [bool(_step_zero(env)["truncated"][0]) for _ in range(3)]
+    assert flags == [False, False, True]
+
+
+def test_dropped_object_terminates() -> None:
+    env = _env("FrankaPick", 1)
+    env.reset()
+    _place_object(env, (0.1, 0.0, 0.3))  # off the table's edge, 12 cm below z0
+    td = _step_zero(env)
+    assert td["terminated"][0] and not td["truncated"][0]
+
+
+@pytest.mark.parametrize("name", ["FrankaPick", "FrankaCabinet"])
+def test_arm_contact_terminates(name: str) -> None:
+    env = _env(name, 1)
+    env.reset()
+    assert not _step_zero(env)["terminated"][0]
+    if name == "FrankaPick":  # drop the cube onto the forearm
+        _place_object(env, env.sim.body_pos("panda_link4")[0])
+    else:  # slide the cabinet into the robot
+        env.sim.set_mocap_pos(cabinet.NAMES.body, np.arange(1), np.array([[0.75, 0.0, 0.45]]))
+        _settle(env)
+    assert _step_zero(env)["terminated"][0]
