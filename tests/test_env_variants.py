@@ -5,8 +5,12 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+import torch
 
+from ttt_mc.envs import make_env
 from ttt_mc.envs.assets import objects
+from ttt_mc.envs.pixmc_env import build_model
+from ttt_mc.envs.tasks import TASKS
 
 
 def _world_with(name: str, shape: objects.ObjectShape, pos=(0.0, 0.0, 0.0)) -> mujoco.MjSpec:
@@ -103,3 +107,90 @@ def test_sample_separated_xy_keeps_footprints_apart() -> None:
 def test_sample_separated_xy_reports_impossible_layouts() -> None:
     with pytest.raises(RuntimeError, match="could not place object 1"):
         objects.sample_separated_xy(np.random.default_rng(0), (0, 0), (0.01, 0.01), (0.1, 0.1), max_tries=20)
+
+
+# --- make_env options of the Pick/Move tasks ---
+
+
+def _geoms_by_body(model: mujoco.MjModel) -> dict[str, list[tuple]]:
+    """Every geom, grouped by body name, as comparable tuples (name, type, size, pos, rgba, mass share)."""
+    out: dict[str, list[tuple]] = {}
+    for g in range(model.ngeom):
+        body = model.body(model.geom_bodyid[g]).name
+        row = (model.geom(g).name, int(model.geom_type[g]), *np.round(model.geom_size[g], 6))
+        row += (*np.round(model.geom_pos[g], 6), *np.round(model.geom_rgba[g], 6))
+        out.setdefault(body, []).append(row)
+    return out
+
+
+def _compiled(name: str, **options) -> mujoco.MjModel:
+    task = TASKS[name]
+    for key, value in options.items():
+        task = task.options[key](task, value)
+    return build_model(task)[0]
+
+
+@pytest.mark.parametrize("name", ["FrankaPick", "FrankaMove"])
+@pytest.mark.parametrize("kind", ["box", "can", "mug", "banana"])
+def test_object_option_replaces_only_the_object_geoms(name: str, kind: str) -> None:
+    base, variant = _geoms_by_body(_compiled(name)), _geoms_by_body(_compiled(name, object=kind))
+    assert base.keys() == variant.keys()
+    assert base["object"] != variant["object"]
+    assert all(base[b] == variant[b] for b in base if b != "object")
+    assert all(row[0].startswith(f"object_{kind}") for row in variant["object"])
+
+
+@pytest.mark.parametrize("name", ["FrankaPick", "FrankaMove"])
+@pytest.mark.parametrize("kind", objects.DISTRACTOR_KINDS)
+def test_distractor_option_adds_only_the_distractor(name: str, kind: str) -> None:
+    base, variant = _geoms_by_body(_compiled(name)), _geoms_by_body(_compiled(name, distractor=kind))
+    assert variant.keys() - base.keys() == {"distractor"} and base.keys() <= variant.keys()
+    assert all(base[b] == variant[b] for b in base)
+
+
+def test_options_compose_and_none_is_the_plain_task() -> None:
+    both = _geoms_by_body(_compiled("FrankaPick", object="can", distractor="shape"))
+    assert both["object"] == _geoms_by_body(_compiled("FrankaPick", object="can"))["object"]
+    assert both["distractor"] == _geoms_by_body(_compiled("FrankaPick", distractor="shape"))["distractor"]
+    plain = _geoms_by_body(_compiled("FrankaPick"))
+    assert _geoms_by_body(_compiled("FrankaPick", object=None, distractor=None)) == plain
+    assert _geoms_by_body(_compiled("FrankaPick", object="cube")) == plain
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "valid"), [("object", "teapot", "banana"), ("distractor", "big", "size")]
+)
+def test_unknown_option_values_raise_at_make_env(option: str, value: str, valid: str) -> None:
+    with pytest.raises(ValueError, match=rf"'{value}'.*{valid}"):
+        make_env("FrankaPick", 1, pixels=False, **{option: value})
+
+
+def test_cabinet_has_no_object_options() -> None:
+    with pytest.raises(ValueError, match="unknown option 'object'"):
+        make_env("FrankaCabinet", 1, pixels=False, object="can")
+
+
+@pytest.mark.parametrize("kind", objects.DISTRACTOR_KINDS)
+def test_distractor_is_reset_on_the_table_without_overlap(kind: str) -> None:
+    env = make_env("FrankaPick", 32, pixels=False, seed=1, distractor=kind)
+    env.reset()
+    obj, dis = env.sim.body_pos("object"), env.sim.body_pos("distractor")
+    target, distractor = objects.target_shape(None, 0.045), objects.distractor_shape(kind, 0.045)
+    gap = np.linalg.norm(obj[:, :2] - dis[:, :2], axis=1)
+    assert np.all(gap >= target.radius + distractor.radius + 0.02 - 1e-9)
+    assert np.all(np.abs(dis[:, :2] - (0.5, 0.0)) <= (0.1, 0.2))
+    np.testing.assert_allclose(dis[:, 2], 0.4 + distractor.half_height)
+    td = env.rand_step(env.reset())  # nothing falls or explodes
+    assert not td["next", "terminated"].any()
+
+
+@pytest.mark.parametrize("kind", ["box", "can", "mug", "banana"])
+def test_swapped_object_rests_and_uses_its_own_rest_height(kind: str) -> None:
+    env = make_env("FrankaPick", 2, pixels=False, seed=0, object=kind)
+    td = env.reset()
+    shape = objects.target_shape(kind, 0.045)
+    np.testing.assert_allclose(td["state"][:, 26].numpy(), 0.4 + shape.half_height, atol=1e-6)
+    for _ in range(20):
+        td = env.step(td.set("action", torch.zeros(2, 9)))["next"]
+    assert not td["terminated"].any()
+    np.testing.assert_allclose(td["state"][:, 26].numpy(), 0.4 + shape.half_height, atol=3e-3)
