@@ -1,6 +1,6 @@
 """PixMC tasks re-created in MuJoCo, as batched TorchRL envs.
 
-    env = make_env("FrankaReach", num_envs=16, image_size=112, num_workers=2, seed=0)
+    env = make_env("franka_reach", num_envs=16, image_size=112, num_workers=2, seed=0)
     td = env.reset()            # pixels (N,3,H,W) uint8, proprio, state, success
     td = env.rand_step(td)      # action (N,A) in [-1,1] -> reward, done/terminated/truncated, success
 
@@ -9,7 +9,7 @@ Layout: ``assets/`` (MjSpec builders: robots, shared scene, props), ``tasks/`` (
 worker-process rendering), ``pixmc_env.py`` (the TorchRL env), ``factory.py`` (``make_env``),
 ``constants.py``.
 
-How to add a task (e.g. FrankaPick in tasks/pick.py):
+How to add a task (e.g. franka_pick in tasks/pick.py):
 1. Write props builders in ``assets/`` (``add_*(spec)``; give per-env randomised things a joint or a mocap
 body,
    since renderers only see qpos and mocap poses).
@@ -18,20 +18,38 @@ body,
    (summed), ``success`` (per-step condition), ``success_rule`` (HOLD or ANY), ``failure`` (extra
    termination), ``task_state`` + ``task_state_dim`` (oracle features after the proprio prefix).
 3. Export ``TASKS = {spec.name: spec, ...}`` from the family file and merge it in ``tasks/__init__.py``.
+   Names are snake_case (robot_task): franka_reach, franka_cabinet, ..., kuka_move (also the Hydra names).
 A new robot builder returns a ``RobotDescription`` (robot.py) and reuses ``assets/spec_utils`` collision bits.
 """
 
 from __future__ import annotations
 
 import os
+from typing import TYPE_CHECKING
 
-os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported anywhere below
+os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported anywhere in the package
 
-from ttt_mc.envs.factory import make_env  # noqa: E402
-from ttt_mc.envs.pixmc_env import PixMCEnv  # noqa: E402
 from ttt_mc.envs.robot import RobotDescription  # noqa: E402
-from ttt_mc.envs.tasks import TASKS  # noqa: E402
 
-TASK_NAMES: tuple[str, ...] = tuple(sorted(TASKS))
+if TYPE_CHECKING:
+    from ttt_mc.envs.factory import make_env
+    from ttt_mc.envs.pixmc_env import PixMCEnv
 
 __all__ = ["TASK_NAMES", "PixMCEnv", "RobotDescription", "make_env"]
+
+
+def __getattr__(name: str):
+    """Lazy exports: render workers import ``ttt_mc.envs.render`` without paying for torch/torchrl."""
+    if name == "make_env":
+        from ttt_mc.envs.factory import make_env
+
+        return make_env
+    if name == "PixMCEnv":
+        from ttt_mc.envs.pixmc_env import PixMCEnv
+
+        return PixMCEnv
+    if name == "TASK_NAMES":
+        from ttt_mc.envs.tasks import TASKS
+
+        return tuple(sorted(TASKS))
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
