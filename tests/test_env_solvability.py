@@ -16,7 +16,7 @@ MIN_SUCCESS = 7 / 8  # the controller is reliable, not perfect: one slip in eigh
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["FrankaReach", "FrankaPick", "FrankaMove", "FrankaCabinet"])
+@pytest.mark.parametrize("name", ["franka_reach", "franka_pick", "franka_move", "franka_cabinet"])
 def test_scripted_controller_solves(name: str) -> None:
     env = make_env(name, 8, pixels=False, seed=0)
     success = run_scripted_episode(env, max_steps=300)
@@ -26,7 +26,7 @@ def test_scripted_controller_solves(name: str) -> None:
 @pytest.mark.slow
 def test_a_do_nothing_policy_does_not_succeed() -> None:
     """Guards the check above: success must come from the controller, not from the reset."""
-    env = make_env("FrankaPick", 8, pixels=False, seed=0)
+    env = make_env("franka_pick", 8, pixels=False, seed=0)
     td = env.reset()
     for _ in range(30):
         td = env.step(td.set("action", env.action_spec.zero()))["next"]
@@ -34,7 +34,7 @@ def test_a_do_nothing_policy_does_not_succeed() -> None:
 
 
 def test_controller_rejects_tasks_it_cannot_solve() -> None:
-    env = make_env("FrankaPick", 1, pixels=False)
+    env = make_env("franka_pick", 1, pixels=False)
     env.task = dataclasses.replace(env.task, name="NoSuchTask")
     with pytest.raises(ValueError, match="no scripted controller for 'NoSuchTask'"):
         ScriptedController(env)

@@ -99,7 +99,7 @@ def test_prop_positions_follow_the_cabinet() -> None:
 
 # --- the three Franka task envs ---
 
-TASK_STATE_DIMS = {"FrankaCabinet": 34, "FrankaPick": 34, "FrankaMove": 39}
+TASK_STATE_DIMS = {"franka_cabinet": 34, "franka_pick": 34, "franka_move": 39}
 
 
 def _env(name: str, n: int = 2, **options) -> PixMCEnv:
@@ -131,7 +131,7 @@ def _place_object(env: PixMCEnv, pos) -> None:
     _settle(env)
 
 
-@pytest.mark.parametrize("name", ["FrankaPick", "FrankaMove"])
+@pytest.mark.parametrize("name", ["franka_pick", "franka_move"])
 def test_object_task_oracle_layout(name: str) -> None:
     env = _env(name)
     env.reset()
@@ -142,7 +142,7 @@ def test_object_task_oracle_layout(name: str) -> None:
     np.testing.assert_allclose(state[:, 18:21], left, atol=1e-5)
     np.testing.assert_allclose(state[:, 21:24], right, atol=1e-5)
     np.testing.assert_allclose(state[:, 24:27], np.tile(obj, (2, 1)), atol=1e-5)
-    if name == "FrankaPick":
+    if name == "franka_pick":
         np.testing.assert_allclose(state[:, 27:30], obj - left, atol=1e-5)
         np.testing.assert_allclose(state[:, 30:33], obj - right, atol=1e-5)
         np.testing.assert_allclose(state[:, 33], 0.8 - 0.5, atol=1e-6)
@@ -161,7 +161,7 @@ def _finger_term(obj: np.ndarray, left: np.ndarray, right: np.ndarray) -> np.nda
 
 
 def test_pick_reward_and_success_on_constructed_states() -> None:
-    env = _env("FrankaPick", 1)
+    env = _env("franka_pick", 1)
     env.reset()
     action = np.full((1, 9), 0.5)
     # resting on the table: only the fingertip term and the action penalty (9 * 0.25 * 0.01)
@@ -183,7 +183,7 @@ def test_pick_reward_and_success_on_constructed_states() -> None:
 
 
 def test_move_reward_and_single_step_success() -> None:
-    env = _env("FrankaMove", 1)
+    env = _env("franka_move", 1)
     env.reset()
     goal = env.sim.mocap_pos("goal")[0].copy()
     _place_object(env, goal + (0.0, 0.0, 0.03))  # og_d = 0.03: bonus and success
@@ -200,7 +200,7 @@ def test_move_reward_and_single_step_success() -> None:
 
 
 def test_pick_success_needs_ten_consecutive_steps() -> None:
-    env = _env("FrankaPick", 1)
+    env = _env("franka_pick", 1)
     env.reset()
     _place_object(env, (0.5, 0.0, 0.8))
     for _ in range(9):
@@ -211,7 +211,7 @@ def test_pick_success_needs_ten_consecutive_steps() -> None:
 
 
 def test_cabinet_oracle_reward_and_success() -> None:
-    env = _env("FrankaCabinet", 1)
+    env = _env("franka_cabinet", 1)
     env.reset()
     env.sim.set_joint_qpos(cabinet.DRAWER_JOINT, np.arange(1), np.array([[0.35]]))
     _settle(env)
@@ -234,26 +234,26 @@ def _step_zero(env: PixMCEnv) -> TensorDict:
 
 
 def test_timeout_truncates_at_the_episode_length() -> None:
-    env = _env("FrankaPick", 1, episode_length=3)
+    env = _env("franka_pick", 1, episode_length=3)
     env.reset()
     flags = [bool(_step_zero(env)["truncated"][0]) for _ in range(3)]
     assert flags == [False, False, True]
 
 
 def test_dropped_object_terminates() -> None:
-    env = _env("FrankaPick", 1)
+    env = _env("franka_pick", 1)
     env.reset()
     _place_object(env, (0.1, 0.0, 0.3))  # off the table's edge, 12 cm below z0
     td = _step_zero(env)
     assert td["terminated"][0] and not td["truncated"][0]
 
 
-@pytest.mark.parametrize("name", ["FrankaPick", "FrankaCabinet"])
+@pytest.mark.parametrize("name", ["franka_pick", "franka_cabinet"])
 def test_arm_contact_terminates(name: str) -> None:
     env = _env(name, 1)
     env.reset()
     assert not _step_zero(env)["terminated"][0]
-    if name == "FrankaPick":  # drop the cube onto the forearm
+    if name == "franka_pick":  # drop the cube onto the forearm
         _place_object(env, env.sim.body_pos("panda_link4")[0])
     else:  # slide the cabinet into the robot
         env.sim.set_mocap_pos(cabinet.NAMES.body, np.arange(1), np.array([[0.75, 0.0, 0.45]]))

@@ -130,7 +130,7 @@ def _compiled(name: str, **options) -> mujoco.MjModel:
     return build_model(task)[0]
 
 
-@pytest.mark.parametrize("name", ["FrankaPick", "FrankaMove"])
+@pytest.mark.parametrize("name", ["franka_pick", "franka_move"])
 @pytest.mark.parametrize("kind", ["box", "can", "mug", "banana"])
 def test_object_option_replaces_only_the_object_geoms(name: str, kind: str) -> None:
     base, variant = _geoms_by_body(_compiled(name)), _geoms_by_body(_compiled(name, object=kind))
@@ -140,7 +140,7 @@ def test_object_option_replaces_only_the_object_geoms(name: str, kind: str) -> N
     assert all(row[0].startswith(f"object_{kind}") for row in variant["object"])
 
 
-@pytest.mark.parametrize("name", ["FrankaPick", "FrankaMove"])
+@pytest.mark.parametrize("name", ["franka_pick", "franka_move"])
 @pytest.mark.parametrize("kind", objects.DISTRACTOR_KINDS)
 def test_distractor_option_adds_only_the_distractor(name: str, kind: str) -> None:
     base, variant = _geoms_by_body(_compiled(name)), _geoms_by_body(_compiled(name, distractor=kind))
@@ -149,12 +149,12 @@ def test_distractor_option_adds_only_the_distractor(name: str, kind: str) -> Non
 
 
 def test_options_compose_and_none_is_the_plain_task() -> None:
-    both = _geoms_by_body(_compiled("FrankaPick", object="can", distractor="shape"))
-    assert both["object"] == _geoms_by_body(_compiled("FrankaPick", object="can"))["object"]
-    assert both["distractor"] == _geoms_by_body(_compiled("FrankaPick", distractor="shape"))["distractor"]
-    plain = _geoms_by_body(_compiled("FrankaPick"))
-    assert _geoms_by_body(_compiled("FrankaPick", object=None, distractor=None)) == plain
-    assert _geoms_by_body(_compiled("FrankaPick", object="cube")) == plain
+    both = _geoms_by_body(_compiled("franka_pick", object="can", distractor="shape"))
+    assert both["object"] == _geoms_by_body(_compiled("franka_pick", object="can"))["object"]
+    assert both["distractor"] == _geoms_by_body(_compiled("franka_pick", distractor="shape"))["distractor"]
+    plain = _geoms_by_body(_compiled("franka_pick"))
+    assert _geoms_by_body(_compiled("franka_pick", object=None, distractor=None)) == plain
+    assert _geoms_by_body(_compiled("franka_pick", object="cube")) == plain
 
 
 @pytest.mark.parametrize(
@@ -162,17 +162,17 @@ def test_options_compose_and_none_is_the_plain_task() -> None:
 )
 def test_unknown_option_values_raise_at_make_env(option: str, value: str, valid: str) -> None:
     with pytest.raises(ValueError, match=rf"'{value}'.*{valid}"):
-        make_env("FrankaPick", 1, pixels=False, **{option: value})
+        make_env("franka_pick", 1, pixels=False, **{option: value})
 
 
 def test_cabinet_has_no_object_options() -> None:
     with pytest.raises(ValueError, match="unknown option 'object'"):
-        make_env("FrankaCabinet", 1, pixels=False, object="can")
+        make_env("franka_cabinet", 1, pixels=False, object="can")
 
 
 @pytest.mark.parametrize("kind", objects.DISTRACTOR_KINDS)
 def test_distractor_is_reset_on_the_table_without_overlap(kind: str) -> None:
-    env = make_env("FrankaPick", 32, pixels=False, seed=1, distractor=kind)
+    env = make_env("franka_pick", 32, pixels=False, seed=1, distractor=kind)
     env.reset()
     obj, dis = env.sim.body_pos("object"), env.sim.body_pos("distractor")
     target, distractor = objects.target_shape(None, 0.045), objects.distractor_shape(kind, 0.045)
@@ -186,7 +186,7 @@ def test_distractor_is_reset_on_the_table_without_overlap(kind: str) -> None:
 
 @pytest.mark.parametrize("kind", ["box", "can", "mug", "banana"])
 def test_swapped_object_rests_and_uses_its_own_rest_height(kind: str) -> None:
-    env = make_env("FrankaPick", 2, pixels=False, seed=0, object=kind)
+    env = make_env("franka_pick", 2, pixels=False, seed=0, object=kind)
     td = env.reset()
     shape = objects.target_shape(kind, 0.045)
     np.testing.assert_allclose(td["state"][:, 26].numpy(), 0.4 + shape.half_height, atol=1e-6)

@@ -330,12 +330,12 @@ def _franka_policies(model: mujoco.MjModel, robot: RobotDescription) -> dict[str
     """Per-task factories; oracle slices follow the spec layouts (proprio prefix of 2 * num_dofs)."""
     p = 2 * robot.num_dofs
     return {
-        "FrankaReach": lambda: ReachPolicy(model, robot, goal_slice=_slice(p + 3)),
-        "FrankaCabinet": lambda: DrawerPolicy(model, robot, handle_slice=_slice(p + 6)),
-        "FrankaPick": lambda: PickPlacePolicy(
+        "franka_reach": lambda: ReachPolicy(model, robot, goal_slice=_slice(p + 3)),
+        "franka_cabinet": lambda: DrawerPolicy(model, robot, handle_slice=_slice(p + 6)),
+        "franka_pick": lambda: PickPlacePolicy(
             model, robot, _slice(p + 6), lambda s: np.array([s[p + 6], s[p + 7], PICK_GOAL_HEIGHT])
         ),
-        "FrankaMove": lambda: PickPlacePolicy(model, robot, _slice(p + 6), lambda s: s[_slice(p + 9)]),
+        "franka_move": lambda: PickPlacePolicy(model, robot, _slice(p + 6), lambda s: s[_slice(p + 9)]),
     }
 
 

@@ -111,7 +111,7 @@ def _franka_cabinet_state(sim: BatchSim) -> np.ndarray:
 
 
 FRANKA_CABINET = TaskSpec(
-    name="FrankaCabinet",
+    name="franka_cabinet",
     add_robot=add_franka,
     add_props=add_cabinet_scene,
     episode_length=500,

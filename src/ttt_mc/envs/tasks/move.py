@@ -62,7 +62,7 @@ def franka_move(scene: ObjectScene = FRANKA_SCENE) -> TaskSpec:
         sim.set_mocap_pos(GOAL, ids, uniform_around(rng, FRANKA_GOAL_INIT, FRANKA_GOAL_DELTA, len(ids)))
 
     return TaskSpec(
-        name="FrankaMove",
+        name="franka_move",
         add_robot=add_franka,
         add_props=add_props,
         episode_length=500,

@@ -184,7 +184,7 @@ FRANKA_SCENE = ObjectScene(objects.FRANKA_CUBE_EDGE)
 def franka_pick(scene: ObjectScene = FRANKA_SCENE) -> TaskSpec:
     """FrankaPick with the given object scene (the plain task by default)."""
     return TaskSpec(
-        name="FrankaPick",
+        name="franka_pick",
         add_robot=add_franka,
         add_props=scene.add_props,
         episode_length=500,
