@@ -6,8 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 import torch
+from PIL import Image
 
-from ttt_mc.envs import make_env
+from ttt_mc.envs import gallery, make_env
 from ttt_mc.envs.assets import objects
 from ttt_mc.envs.pixmc_env import build_model
 from ttt_mc.envs.tasks import TASKS
@@ -194,3 +195,24 @@ def test_swapped_object_rests_and_uses_its_own_rest_height(kind: str) -> None:
         td = env.step(td.set("action", torch.zeros(2, 9)))["next"]
     assert not td["terminated"].any()
     np.testing.assert_allclose(td["state"][:, 26].numpy(), 0.4 + shape.half_height, atol=3e-3)
+
+
+# --- gallery ---
+
+
+def test_gallery_lists_each_option_value_once() -> None:
+    assert gallery.variants(()) == [{}]
+    listed = gallery.variants(("object", "distractor", "not_pictured"))
+    assert listed[0] == {} and len(listed) == 1 + 4 + 3
+    assert {"object": "banana"} in listed and {"distractor": "size"} in listed
+
+
+def test_gallery_writes_both_views_per_variant_and_a_sheet(tmp_path) -> None:
+    paths = gallery.write_gallery(tmp_path, size=32, tasks=["franka_pick"])
+    names = {p.name for p in paths}
+    assert len(paths) == 2 * 8 + 1 and "gallery.png" in names
+    assert {"franka_pick_wrist.png", "franka_pick_object-mug_overview.png"} <= names
+    wrist = np.asarray(Image.open(tmp_path / "franka_pick_wrist.png").convert("RGB"))
+    assert wrist.shape == (32, 32, 3) and wrist.std() > 0  # a picture, not a blank
+    with pytest.raises(ValueError, match="unknown task 'franka_nap'"):
+        gallery.write_gallery(tmp_path, size=32, tasks=["franka_nap"])

@@ -1,0 +1,123 @@
+"""Picture gallery of every task and variant: ``python -m ttt_mc.envs.gallery [--out docs/images]``.
+
+For each task in ``TASK_NAMES`` and each value of its variant options (``object``, ``distractor``), the
+first observation after a reset is saved as ``<task>[_<option>-<value>]_{wrist,overview}.png`` (the policy's
+wrist view, and a free camera looking at robot and props from behind the robot), plus a labelled contact sheet
+``gallery.png``. PNGs are palette-quantised to keep the committed set small.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from PIL import Image, ImageDraw
+
+from ttt_mc.envs import TASK_NAMES, make_env
+from ttt_mc.envs.assets.objects import DISTRACTOR_KINDS, OBJECT_KINDS
+from ttt_mc.envs.render import FrameRenderer
+from ttt_mc.envs.tasks import TASKS
+
+VARIANT_VALUES = {"object": tuple(k for k in OBJECT_KINDS if k != "cube"), "distractor": DISTRACTOR_KINDS}
+VIEWS = ("wrist", "overview")
+PALETTE_COLOURS = 128
+SHEET_THUMB = 112  # contact-sheet thumbnail size (px)
+LABEL_HEIGHT = 14
+OVERVIEW_LOOKAT = (0.55, 0.0, 0.5)
+OVERVIEW_DISTANCE, OVERVIEW_AZIMUTH, OVERVIEW_ELEVATION = 1.9, 135.0, -30.0  # metres, degrees
+
+
+def variants(task_options: tuple[str, ...]) -> list[dict[str, str]]:
+    """The plain task, then one variant per value of each option the task supports (one option at a time).
+
+    Options without entries in ``VARIANT_VALUES`` are not pictured.
+    """
+    return [{}] + [{opt: v} for opt in task_options if opt in VARIANT_VALUES for v in VARIANT_VALUES[opt]]
+
+
+def variant_label(task: str, options: dict[str, str]) -> str:
+    return "_".join([task, *(f"{k}-{v}" for k, v in options.items())])
+
+
+def render_variant(task: str, options: dict[str, str], size: int, seed: int) -> dict[str, np.ndarray]:
+    """Wrist and overview pictures (size, size, 3) of the first observation of ``task`` with ``options``."""
+    env = make_env(task, 1, size, pixels=True, seed=seed, num_workers=1, **options)
+    try:
+        td = env.reset()
+        wrist = td["pixels"][0].permute(1, 2, 0).numpy()
+        overview = np.empty((1, size, size, 3), dtype=np.uint8)
+        renderer = FrameRenderer(env.model, overview_camera(), size)
+        try:
+            renderer.render_rows(env.sim.render_state()[:1], overview)
+        finally:
+            renderer.close()
+        return {"wrist": wrist, "overview": overview[0]}
+    finally:
+        env.close()
+
+
+def overview_camera() -> mujoco.MjvCamera:
+    """A free camera behind and beside the robot (like the PixMC cabinet image), framing robot and props."""
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.lookat[:] = OVERVIEW_LOOKAT
+    cam.distance, cam.azimuth, cam.elevation = OVERVIEW_DISTANCE, OVERVIEW_AZIMUTH, OVERVIEW_ELEVATION
+    return cam
+
+
+def save_png(image: np.ndarray, path: Path) -> None:
+    """Save as an optimised palette PNG (about a third of the RGB size, no visible loss at these sizes)."""
+    Image.fromarray(image).quantize(PALETTE_COLOURS).save(path, optimize=True)
+
+
+def contact_sheet(rows: list[tuple[str, dict[str, np.ndarray]]]) -> np.ndarray:
+    """One labelled row of (wrist, overview) thumbnails per variant, in two columns of variants."""
+    cell_w, cell_h = 2 * SHEET_THUMB, SHEET_THUMB + LABEL_HEIGHT
+    cols = 2
+    nrows = (len(rows) + cols - 1) // cols
+    sheet = Image.new("RGB", (cols * cell_w, nrows * cell_h), "white")
+    draw = ImageDraw.Draw(sheet)
+    for i, (label, views) in enumerate(rows):
+        x, y = (i % cols) * cell_w, (i // cols) * cell_h
+        draw.text((x + 3, y + 1), label, fill="black")
+        for j, view in enumerate(VIEWS):
+            thumb = Image.fromarray(views[view]).resize((SHEET_THUMB, SHEET_THUMB), Image.BILINEAR)
+            sheet.paste(thumb, (x + j * SHEET_THUMB, y + LABEL_HEIGHT))
+    return np.asarray(sheet)
+
+
+def write_gallery(out: Path, size: int = 224, seed: int = 0, tasks: list[str] | None = None) -> list[Path]:
+    """Render and save every (task, variant); returns the written paths (the contact sheet last)."""
+    out.mkdir(parents=True, exist_ok=True)
+    written, rows = [], []
+    for task in tasks or TASK_NAMES:
+        if task not in TASKS:
+            raise ValueError(f"unknown task {task!r}; valid names: {sorted(TASKS)}")
+        for options in variants(tuple(TASKS[task].options)):
+            label = variant_label(task, options)
+            views = render_variant(task, options, size, seed)
+            for view in VIEWS:
+                written.append(out / f"{label}_{view}.png")
+                save_png(views[view], written[-1])
+            rows.append((label, views))
+    written.append(out / "gallery.png")
+    save_png(contact_sheet(rows), written[-1])
+    return written
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("docs/images"), help="output folder")
+    parser.add_argument("--size", type=int, default=224, help="image size in pixels")
+    parser.add_argument("--seed", type=int, default=0, help="reset seed")
+    parser.add_argument("--tasks", nargs="*", default=None, help="subset of task names (default: all)")
+    args = parser.parse_args(argv)
+    paths = write_gallery(args.out, args.size, args.seed, args.tasks)
+    total = sum(p.stat().st_size for p in paths)
+    print(f"wrote {len(paths)} images to {args.out} ({total / 1e6:.2f} MB)")
+
+
+if __name__ == "__main__":
+    main()
