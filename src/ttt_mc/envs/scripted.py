@@ -43,7 +43,7 @@ NULLSPACE_GAIN = 0.05  # pull towards a preferred posture in the Jacobian's null
 FRANKA_READY_POSTURE = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
 MAX_CART_STEP = 0.02  # metres: the position error used per step is clipped to this (a speed limit)
 CARRY_MAX_STEP = 0.008  # slower while holding something, so it does not slip out of the fingers
-LEAD = 6.0  # drive target = q + LEAD * dq, compensating the PD drive's lag (see module docstring)
+LEAD = 4.0  # drive target = q + LEAD * dq, compensating the PD drive's lag (see module docstring)
 
 APPROACH_HEIGHT = 0.1  # pre-grasp point above the object
 PRE_PULL_DISTANCE = 0.1  # pre-grasp point in front of the drawer handle
@@ -52,6 +52,8 @@ ALIGNED = 0.15  # radians: hand orientation close enough to descend
 CLOSE_STEPS = 15  # control steps with the gripper closing before lifting (0.04 m at 0.0125 m/step + squeeze)
 LOST_GRASP = 0.06  # metres between grasp point and object that means the object was dropped
 GRIP_OPEN, GRIP_CLOSE = 1.0, -1.0
+DOWN, UP, TOWARDS_CABINET = (0.0, 0.0, -1.0), (0.0, 0.0, 1.0), (-1.0, 0.0, 0.0)  # world directions
+TOP_DOWN_CLOSING = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))  # a cube is gripped across either pair of faces
 PULL_LEAD = 0.02  # metres: how far ahead of the drawer handle the grasp point is aimed while pulling
 
 
@@ -216,15 +218,17 @@ class _ArmPolicy:
         self.mirror.apply(act)
         return act
 
-    def hand_rotation(self, state: np.ndarray) -> np.ndarray:
-        self.ik.load(unscale_q(state[: self.robot.num_dofs], self.robot))
-        return self.ik.hand_rotation()
-
 
 class ReachPolicy(_ArmPolicy):
     """Move the grasp point onto the goal; orientation is left free. Works for any arm."""
 
-    def __init__(self, model: mujoco.MjModel, robot: RobotDescription, goal_slice: slice, sites=None) -> None:
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        robot: RobotDescription,
+        goal_slice: slice,
+        sites: Sequence[str] | None = None,
+    ) -> None:
         super().__init__(model, robot, sites)
         self.goal_slice = goal_slice
 
@@ -249,9 +253,8 @@ class _GraspPolicy(_ArmPolicy):
         super().reset()
         self.phase, self.rot, self.closing_steps = Phase.APPROACH, None, 0
 
-    def _step_phase(self, state: np.ndarray, grasp: np.ndarray, pre: np.ndarray) -> None:
-        self.ik.load(unscale_q(state[: self.robot.num_dofs], self.robot))
-        here = self.ik.grasp_point()
+    def _step_phase(self, here: np.ndarray, grasp: np.ndarray, pre: np.ndarray) -> None:
+        """Advance the state machine from the current grasp point ``here``."""
         aligned = np.linalg.norm(rotation_error(self.ik.hand_rotation(), self.rot)) < ALIGNED
         if self.phase is Phase.APPROACH and aligned and np.linalg.norm(here - pre) < AT_TARGET:
             self.phase = Phase.DESCEND
@@ -265,16 +268,31 @@ class _GraspPolicy(_ArmPolicy):
             self.phase = Phase.APPROACH
 
     def _grasp_act(
-        self, state: np.ndarray, grasp: np.ndarray, pre: np.ndarray, carry_to: np.ndarray
+        self,
+        state: np.ndarray,
+        grasp: np.ndarray,
+        pre: np.ndarray,
+        carry_to: Callable[[np.ndarray], np.ndarray],
+        closing_axes: Sequence[Sequence[float]],
+        approach: Sequence[float],
     ) -> np.ndarray:
-        self._step_phase(state, grasp, pre)
+        """One step: grasp at ``grasp`` coming from ``pre``, then move the grasp point to ``carry_to(here)``.
+
+        The hand orientation (``approach`` direction, fingers along one of ``closing_axes``) is chosen at the
+        first step of the episode.
+        """
+        self.ik.load(unscale_q(state[: self.robot.num_dofs], self.robot))
+        if self.rot is None:
+            self.rot = closest_frame(self.ik.hand_rotation(), approach, closing_axes)
+        here = self.ik.grasp_point()
+        self._step_phase(here, grasp, pre)
+        carrying = self.phase is Phase.CARRY
         pos, grip = {
             Phase.APPROACH: (pre, GRIP_OPEN),
             Phase.DESCEND: (grasp, GRIP_OPEN),
             Phase.CLOSE: (grasp, GRIP_CLOSE),
-            Phase.CARRY: (carry_to, GRIP_CLOSE),
+            Phase.CARRY: (carry_to(here) if carrying else None, GRIP_CLOSE),
         }[self.phase]
-        carrying = self.phase is Phase.CARRY
         rot = None if carrying and not self.keep_orientation_while_carrying else self.rot
         return self._act(state, pos, rot, grip, CARRY_MAX_STEP if carrying else MAX_CART_STEP)
 
@@ -282,25 +300,28 @@ class _GraspPolicy(_ArmPolicy):
 class PickPlacePolicy(_GraspPolicy):
     """Top-down grasp of the object, then carry it so that its centre reaches a destination.
 
-    ``destination(state)`` gives the place point: a height above the grasp point (FrankaPick) or the goal
+    ``destination(state)`` gives the place point: the goal height above the object (FrankaPick) or the goal
     sphere (FrankaMove). Once the object is held, the hand orientation is left free: a top-down hand cannot
     reach the far, high goals of FrankaMove (the wrist would be out of reach), a tilted one can.
     """
 
     keep_orientation_while_carrying = False
 
-    def __init__(self, model, robot, object_slice: slice, destination) -> None:
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        robot: RobotDescription,
+        object_slice: slice,
+        destination: Callable[[np.ndarray], np.ndarray],
+    ) -> None:
         super().__init__(model, robot, posture=FRANKA_READY_POSTURE)
         self.object_slice, self.destination = object_slice, destination
 
     def __call__(self, state: np.ndarray) -> np.ndarray:
         obj = state[self.object_slice]
-        if self.rot is None:
-            self.rot = closest_frame(self.hand_rotation(state), (0, 0, -1), [(1, 0, 0), (0, 1, 0)])
-        self.ik.load(unscale_q(state[: self.robot.num_dofs], self.robot))
-        here = self.ik.grasp_point()
-        carry_to = here + (self.destination(state) - obj)  # moves the object, wherever it sits in the grasp
-        return self._grasp_act(state, obj, obj + (0.0, 0.0, APPROACH_HEIGHT), carry_to)
+        offset = self.destination(state) - obj  # move the object there, wherever it sits in the grasp
+        pre = obj + (0.0, 0.0, APPROACH_HEIGHT)
+        return self._grasp_act(state, obj, pre, lambda here: here + offset, TOP_DOWN_CLOSING, DOWN)
 
 
 class DrawerPolicy(_GraspPolicy):
@@ -308,29 +329,30 @@ class DrawerPolicy(_GraspPolicy):
 
     at_target = 0.004  # the bar is only 14 mm deep: close the fingers only once they are well around it
 
-    def __init__(self, model, robot, handle_slice: slice) -> None:
+    def __init__(self, model: mujoco.MjModel, robot: RobotDescription, handle_slice: slice) -> None:
         super().__init__(model, robot, posture=FRANKA_READY_POSTURE)
         self.handle_slice = handle_slice
 
     def __call__(self, state: np.ndarray) -> np.ndarray:
         handle = state[self.handle_slice]
-        if self.rot is None:
-            self.rot = closest_frame(self.hand_rotation(state), (-1, 0, 0), [(0, 0, 1)])
         # Aim just ahead of the handle, never of the hand: a target that runs away from a lagging drawer
         # would slide the fingers off the bar. The drawer stops at its limit.
         pull_to = handle + (PULL_LEAD, 0.0, 0.0)
-        return self._grasp_act(state, handle, handle + (PRE_PULL_DISTANCE, 0.0, 0.0), pull_to)
+        pre = handle + (PRE_PULL_DISTANCE, 0.0, 0.0)
+        return self._grasp_act(state, handle, pre, lambda here: pull_to, [UP], TOWARDS_CABINET)
 
 
 def _slice(start: int, width: int = 3) -> slice:
     return slice(start, start + width)
 
 
-def _franka_policies(model: mujoco.MjModel, robot: RobotDescription) -> dict[str, Callable[[], _ArmPolicy]]:
+def _policy_factories(model: mujoco.MjModel, robot: RobotDescription) -> dict[str, Callable[[], _ArmPolicy]]:
     """Per-task factories; oracle slices follow the spec layouts (proprio prefix of 2 * num_dofs)."""
     p = 2 * robot.num_dofs
+    goal = _slice(p + 3)  # reach oracle: hand point, goal, goal - hand
     return {
-        "franka_reach": lambda: ReachPolicy(model, robot, goal_slice=_slice(p + 3)),
+        "franka_reach": lambda: ReachPolicy(model, robot, goal),  # hand point = fingertip midpoint
+        "kuka_reach": lambda: ReachPolicy(model, robot, goal, sites=robot.fingertip_sites[:1]),  # index tip
         "franka_cabinet": lambda: DrawerPolicy(model, robot, handle_slice=_slice(p + 6)),
         "franka_pick": lambda: PickPlacePolicy(
             model, robot, _slice(p + 6), lambda s: np.array([s[p + 6], s[p + 7], PICK_GOAL_HEIGHT])
@@ -347,7 +369,7 @@ class ScriptedController:
     """
 
     def __init__(self, env: PixMCEnv) -> None:
-        factories = _franka_policies(env.model, env.robot)
+        factories = _policy_factories(env.model, env.robot)
         if env.task.name not in factories:
             raise ValueError(f"no scripted controller for {env.task.name!r}; available: {sorted(factories)}")
         self.policies = [factories[env.task.name]() for _ in range(env.num_envs)]
