@@ -3,7 +3,7 @@
 For each task in ``TASK_NAMES`` and each value of its variant options (``object``, ``distractor``), the
 first observation after a reset is saved as ``<task>[_<option>-<value>]_{wrist,overview}.png`` (the policy's
 wrist view, and a free camera looking at robot and props from behind the robot), plus a labelled contact sheet
-``gallery.png``. PNGs are palette-quantised to keep the committed set small.
+``gallery.png``.
 """
 
 from __future__ import annotations
@@ -22,7 +22,6 @@ from ttt_mc.envs.tasks import TASKS
 
 VARIANT_VALUES = {"object": tuple(k for k in OBJECT_KINDS if k != "cube"), "distractor": DISTRACTOR_KINDS}
 VIEWS = ("wrist", "overview")
-PALETTE_COLOURS = 128
 SHEET_THUMB = 112  # contact-sheet thumbnail size (px)
 LABEL_HEIGHT = 14
 OVERVIEW_LOOKAT = (0.55, 0.0, 0.5)
@@ -68,8 +67,8 @@ def overview_camera() -> mujoco.MjvCamera:
 
 
 def save_png(image: np.ndarray, path: Path) -> None:
-    """Save as an optimised palette PNG (about a third of the RGB size, no visible loss at these sizes)."""
-    Image.fromarray(image).quantize(PALETTE_COLOURS).save(path, optimize=True)
+    """Save as a lossless, optimised RGB PNG (flat-shaded renders compress to about 10-20 kB at 224 px)."""
+    Image.fromarray(image).save(path, optimize=True)
 
 
 def contact_sheet(rows: list[tuple[str, dict[str, np.ndarray]]]) -> np.ndarray:
