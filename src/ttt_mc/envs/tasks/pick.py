@@ -89,24 +89,19 @@ class ObjectScene:
         x, y = OBJECT_POS_INIT
         objects.add_free_object(spec, OBJECT, self.target, (x, y, self.z0))
         if (shape := self.distractor_shape) is not None:
-            side = (
-                y + OBJECT_POS_DELTA[1] + shape.radius
-            )  # parked beside the reset region until the first reset
+            # parked beside the reset region until the first reset places it
+            side = y + OBJECT_POS_DELTA[1] + shape.radius
             objects.add_free_object(spec, DISTRACTOR, shape, (x, side, TABLE_TOP + shape.half_height))
 
     def reset(self, sim: BatchSim, ids: np.ndarray, rng: np.random.Generator) -> None:
         """Target (and distractor) at uniform, non-overlapping xy in the reset region, upright, at rest."""
-        shapes = [self.target] + ([self.distractor_shape] if self.distractor else [])
-        radii = [s.radius for s in shapes]
-        xy = np.stack(
-            [
-                objects.sample_separated_xy(
-                    rng, OBJECT_POS_INIT, OBJECT_POS_DELTA, radii, PLACEMENT_CLEARANCE
-                )
-                for _ in ids
-            ]
-        ).reshape(len(ids), len(shapes), 2)
-        for k, (name, shape) in enumerate(zip((OBJECT, DISTRACTOR), shapes, strict=False)):
+        bodies = {OBJECT: self.target}
+        if self.distractor is not None:
+            bodies[DISTRACTOR] = self.distractor_shape
+        radii = [shape.radius for shape in bodies.values()]
+        region = (OBJECT_POS_INIT, OBJECT_POS_DELTA, radii, PLACEMENT_CLEARANCE)
+        xy = np.stack([objects.sample_separated_xy(rng, *region) for _ in ids])  # (n, bodies, 2)
+        for k, (name, shape) in enumerate(bodies.items()):
             z = np.full((len(ids), 1), TABLE_TOP + shape.half_height)
             sim.set_joint_qpos(f"{name}_joint", ids, objects.free_pose(np.concatenate([xy[:, k], z], axis=1)))
 
