@@ -112,6 +112,7 @@ def test_specs_dims_and_episode_length(name: str) -> None:
     check_env_specs(env)
     td = env.reset()
     assert td["state"].shape == (2, TASK_STATE_DIMS[name])
+    np.testing.assert_allclose(td["state"].numpy(), _oracle(env), atol=1e-5)  # proprio + task features
     assert td["proprio"].shape == (2, 18) and env.action_spec.shape == (2, 9)
     assert env.episode_length == 500
 
@@ -119,6 +120,11 @@ def test_specs_dims_and_episode_length(name: str) -> None:
 def _settle(env: PixMCEnv) -> None:
     """Recompute kinematics after writing state directly (what reset does)."""
     env.sim.forward(np.arange(env.num_envs))
+
+
+def _oracle(env: PixMCEnv) -> np.ndarray:
+    """The oracle vector as the spec indexes it: proprio (18) then the task features."""
+    return np.concatenate([env.proprio(), env.task.task_state(env.sim)], axis=1)
 
 
 def _tips(env: PixMCEnv) -> tuple[np.ndarray, np.ndarray]:
@@ -136,7 +142,7 @@ def test_object_task_oracle_layout(name: str) -> None:
     env = _env(name)
     env.reset()
     _place_object(env, (0.55, -0.1, 0.5))
-    state = env._observation()["state"].numpy().astype(float)
+    state = _oracle(env)
     left, right = _tips(env)
     obj = np.array([0.55, -0.1, 0.5])
     np.testing.assert_allclose(state[:, 18:21], left, atol=1e-5)
@@ -191,23 +197,20 @@ def test_move_reward_and_single_step_success() -> None:
     expected = _finger_term(goal + (0, 0, 0.03), left, right) + 2.0 + 1.28 / 0.07 + 2.0
     assert env.task.reward(env.sim, np.zeros((1, 9)))[0] == pytest.approx(expected)
     assert env.task.success(env.sim)[0]
-    # one step inside the radius is enough and stays true (sticky) after the object leaves
-    env._update_success(env.task.success(env.sim))
-    assert env.success[0]
+    # one step inside the radius is enough, and the flag stays set after the object leaves (sticky)
+    assert _step_zero(env)["success"][0]
     _place_object(env, goal + (0.0, 0.0, 0.2))
-    env._update_success(env.task.success(env.sim))
-    assert env.success[0]
+    assert not env.task.success(env.sim)[0] and _step_zero(env)["success"][0]
 
 
 def test_pick_success_needs_ten_consecutive_steps() -> None:
     env = _env("franka_pick", 1)
     env.reset()
-    _place_object(env, (0.5, 0.0, 0.8))
-    for _ in range(9):
-        env._update_success(env.task.success(env.sim))
-    assert not env.success[0]
-    env._update_success(env.task.success(env.sim))
-    assert env.success[0]
+    flags = []
+    for _ in range(10):
+        _place_object(env, (0.5, 0.0, 0.8))  # held at the goal height (it falls ~1.4 mm per step)
+        flags.append(bool(_step_zero(env)["success"][0]))
+    assert flags == [False] * 9 + [True]
 
 
 def test_cabinet_oracle_reward_and_success() -> None:
@@ -215,7 +218,7 @@ def test_cabinet_oracle_reward_and_success() -> None:
     env.reset()
     env.sim.set_joint_qpos(cabinet.DRAWER_JOINT, np.arange(1), np.array([[0.35]]))
     _settle(env)
-    state = env._observation()["state"].numpy()[0].astype(float)
+    state = _oracle(env)[0]
     left, right = (t[0] for t in _tips(env))
     h = env.sim.site_pos(cabinet.NAMES.handle_site)[0]
     np.testing.assert_allclose(state[18:33], np.concatenate([left, right, h, h - left, h - right]), atol=1e-5)
@@ -229,8 +232,8 @@ def test_cabinet_oracle_reward_and_success() -> None:
 
 
 def _step_zero(env: PixMCEnv) -> TensorDict:
-    """One env step with a zero action (the robot holds still)."""
-    return env._step(TensorDict({"action": torch.zeros(env.num_envs, 9)}, [env.num_envs]))
+    """One env step with a zero action (the robot holds still); the "next" entries."""
+    return env.step(TensorDict({"action": torch.zeros(env.num_envs, 9)}, [env.num_envs]))["next"]
 
 
 def test_timeout_truncates_at_the_episode_length() -> None:
