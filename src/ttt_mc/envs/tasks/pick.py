@@ -15,6 +15,9 @@ Options (make_env): ``object`` swaps the cube for a test-time object (``"box"``,
 differs from the cube in ``"color"``, ``"shape"`` or ``"size"``; it is rejection-sampled in the cube's reset
 region so the two never overlap. For a swapped object, "cube position" is the object's bounding-box centre and
 z0 is its own resting height, so the lift and drop thresholds mean the same as for the cube.
+
+Departure (physics): elliptic friction cones and impratio 10 (``objects.use_grasp_contacts``), so that a
+pinched object does not creep out of the fingers.
 """
 
 from __future__ import annotations
@@ -82,28 +85,24 @@ class ObjectScene:
 
     def add_props(self, spec: mujoco.MjSpec) -> None:
         """Table, the target body ``object`` and, if any, the body ``distractor`` (both free)."""
+        objects.use_grasp_contacts(spec)
         add_table(spec)
         x, y = OBJECT_POS_INIT
         objects.add_free_object(spec, OBJECT, self.target, (x, y, self.z0))
         if (shape := self.distractor_shape) is not None:
-            side = (
-                y + OBJECT_POS_DELTA[1] + shape.radius
-            )  # parked beside the reset region until the first reset
+            # parked beside the reset region until the first reset places it
+            side = y + OBJECT_POS_DELTA[1] + shape.radius
             objects.add_free_object(spec, DISTRACTOR, shape, (x, side, TABLE_TOP + shape.half_height))
 
     def reset(self, sim: BatchSim, ids: np.ndarray, rng: np.random.Generator) -> None:
         """Target (and distractor) at uniform, non-overlapping xy in the reset region, upright, at rest."""
-        shapes = [self.target] + ([self.distractor_shape] if self.distractor else [])
-        radii = [s.radius for s in shapes]
-        xy = np.stack(
-            [
-                objects.sample_separated_xy(
-                    rng, OBJECT_POS_INIT, OBJECT_POS_DELTA, radii, PLACEMENT_CLEARANCE
-                )
-                for _ in ids
-            ]
-        ).reshape(len(ids), len(shapes), 2)
-        for k, (name, shape) in enumerate(zip((OBJECT, DISTRACTOR), shapes, strict=False)):
+        bodies = {OBJECT: self.target}
+        if self.distractor is not None:
+            bodies[DISTRACTOR] = self.distractor_shape
+        radii = [shape.radius for shape in bodies.values()]
+        region = (OBJECT_POS_INIT, OBJECT_POS_DELTA, radii, PLACEMENT_CLEARANCE)
+        xy = np.stack([objects.sample_separated_xy(rng, *region) for _ in ids])  # (n, bodies, 2)
+        for k, (name, shape) in enumerate(bodies.items()):
             z = np.full((len(ids), 1), TABLE_TOP + shape.half_height)
             sim.set_joint_qpos(f"{name}_joint", ids, objects.free_pose(np.concatenate([xy[:, k], z], axis=1)))
 
