@@ -77,12 +77,8 @@ def train_imgs_per_s(img_size: int, bf16: bool) -> float:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    parser.add_argument(
-        "--threads", type=int, default=DEFAULT_THREADS, help="torch threads; 0 = torch's choice"
-    )
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--threads", type=int, default=DEFAULT_THREADS, help="torch threads; 0 = torch's choice")
     args = parser.parse_args()
     if args.threads > 0:
         torch.set_num_threads(args.threads)

@@ -76,9 +76,7 @@ def test_mae_lite_prefixes(tmp_path, prefix):
 def test_mvp_checkpoint_ignores_head_and_fc_norm(tmp_path):
     source = tiny_mae(seed=3)
     state = encoder_keys(source.state_dict())
-    state.update(
-        {"head.weight": torch.zeros(10, 32), "head.bias": torch.zeros(10), "fc_norm.weight": torch.ones(32)}
-    )
+    state.update({"head.weight": torch.zeros(10, 32), "head.bias": torch.zeros(10), "fc_norm.weight": torch.ones(32)})
     path = write(tmp_path, "mae_pretrain_hoi_vit_small.pth", state)
     encoder = build_encoder("vit_tiny", path, img_size=IMG, patch_size=PATCH, **TINY)
     assert_same_weights(encoder, source.encoder)
@@ -91,9 +89,7 @@ def test_key_mismatch_lists_missing_and_unexpected(tmp_path):
     del state["norm.weight"]
     state["blocks.0.attn.extra"] = torch.zeros(1)
     path = write(tmp_path, "bad.pth", state)
-    with pytest.raises(
-        CheckpointError, match=r"bad\.pth.*missing keys: \['norm\.weight'\].*blocks\.0\.attn\.extra"
-    ):
+    with pytest.raises(CheckpointError, match=r"bad\.pth.*missing keys: \['norm\.weight'\].*blocks\.0\.attn\.extra"):
         build_mae("vit_tiny", path, img_size=IMG, patch_size=PATCH, **TINY)
     with pytest.warns(UserWarning, match=r"missing keys: \['norm\.weight'\].*blocks\.0\.attn\.extra"):
         loaded = build_mae("vit_tiny", path, strict=False, img_size=IMG, patch_size=PATCH, **TINY)
@@ -142,9 +138,7 @@ def test_sincos_pos_embed_resized_to_the_same_places(tmp_path):
     assert loaded.checkpoint_info.resized == {"pos_embed": (8, 4), "decoder_pos_embed": (8, 4)}
     new, old = loaded.encoder.pos_embed[0, 1:], sincos_pos_embed(32, 8)[1:]
     assert new.shape == (16, 32)
-    nearest = (
-        torch.nn.functional.normalize(new, dim=1) @ torch.nn.functional.normalize(old, dim=1).T
-    ).argmax(1)
+    nearest = (torch.nn.functional.normalize(new, dim=1) @ torch.nn.functional.normalize(old, dim=1).T).argmax(1)
     for token, match in enumerate(nearest.tolist()):
         row, col = divmod(token, 4)
         assert divmod(match, 8)[0] in (2 * row, 2 * row + 1) and divmod(match, 8)[1] in (2 * col, 2 * col + 1)
@@ -165,9 +159,7 @@ def test_learned_pos_embed_resized_bicubically_keeping_cls():
     row_channel = out[0, 1:, 1].reshape(4, 4)
     # interior samples of align_corners=False at scale 2 sit at old coordinates 2i + 0.5
     torch.testing.assert_close(col_channel[:, 1:3], torch.tensor([2.5, 4.5]).expand(4, 2), rtol=0, atol=1e-4)
-    torch.testing.assert_close(
-        row_channel[1:3, :], torch.tensor([[2.5], [4.5]]).expand(2, 4), rtol=0, atol=1e-4
-    )
+    torch.testing.assert_close(row_channel[1:3, :], torch.tensor([[2.5], [4.5]]).expand(2, 4), rtol=0, atol=1e-4)
 
 
 def test_save_is_atomic_exact_and_optionally_half(tmp_path):

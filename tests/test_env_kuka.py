@@ -111,9 +111,7 @@ def test_holds_default_pose_for_two_seconds(built):
     assert data.ncon == 0
 
 
-@pytest.mark.parametrize(
-    ("joint", "t90_max"), [("index_joint_1", 0.2), ("thumb_joint_0", 0.2), ("iiwa7_joint_7", 0.6)]
-)
+@pytest.mark.parametrize(("joint", "t90_max"), [("index_joint_1", 0.2), ("thumb_joint_0", 0.2), ("iiwa7_joint_7", 0.6)])
 def test_drive_tracks_a_step_without_overshoot(built, joint, t90_max):
     """A 0.5 rad target step: reached (90%) in time, little overshoot, settled after 1 s (no chatter)."""
     model, robot = built
@@ -137,9 +135,7 @@ def test_no_contacts_in_reset_poses(self_collision):
     model, robot = _build(self_collision)
     rng = np.random.default_rng(0)
     for _ in range(20):
-        q = np.clip(
-            robot.default_qpos + rng.uniform(-C.RESET_NOISE, C.RESET_NOISE, 23), robot.lower, robot.upper
-        )
+        q = np.clip(robot.default_qpos + rng.uniform(-C.RESET_NOISE, C.RESET_NOISE, 23), robot.lower, robot.upper)
         data = _at_pose(model, robot, q)
         assert data.ncon == 0, [(model.geom(c.geom1).name, model.geom(c.geom2).name) for c in data.contact]
 
@@ -179,9 +175,7 @@ def test_wrist_camera_sees_the_hand_at_the_top(built):
     assert not hand[-size // 4 :].any(), "the bottom rows should show the scene, not the hand"
     tips = np.isin(body, [model.body(f"{f}_link_3").id for f in kuka.FINGERS[:3]])
     rows = np.flatnonzero(tips.any(axis=1))
-    assert rows.size and size * 0.3 < rows.mean() < size * 0.5, (
-        "fingertips near row 93/224 as in kuka_ego_*.png"
-    )
+    assert rows.size and size * 0.3 < rows.mean() < size * 0.5, "fingertips near row 93/224 as in kuka_ego_*.png"
 
 
 def test_adding_a_second_kuka_is_refused():

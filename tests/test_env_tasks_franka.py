@@ -23,9 +23,7 @@ def cabinet_model() -> mujoco.MjModel:
 
 def _body_aabb(model: mujoco.MjModel, data: mujoco.MjData, body: str) -> tuple[np.ndarray, np.ndarray]:
     """World bounding box of a body's own collision geoms (all cabinet geoms are axis-aligned boxes)."""
-    ids = [
-        g for g in range(model.ngeom) if model.geom_bodyid[g] == model.body(body).id and model.geom_contype[g]
-    ]
+    ids = [g for g in range(model.ngeom) if model.geom_bodyid[g] == model.body(body).id and model.geom_contype[g]]
     lo = np.min([data.geom_xpos[g] - model.geom_size[g] for g in ids], axis=0)
     hi = np.max([data.geom_xpos[g] + model.geom_size[g] for g in ids], axis=0)
     return lo, hi

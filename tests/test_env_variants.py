@@ -21,9 +21,7 @@ def _world_with(name: str, shape: objects.ObjectShape, pos=(0.0, 0.0, 0.0)) -> m
     return spec
 
 
-ALL_SHAPES = [("target", k) for k in objects.OBJECT_KINDS] + [
-    ("distractor", k) for k in objects.DISTRACTOR_KINDS
-]
+ALL_SHAPES = [("target", k) for k in objects.OBJECT_KINDS] + [("distractor", k) for k in objects.DISTRACTOR_KINDS]
 
 
 def _shape(role: str, kind: str, edge: float = objects.FRANKA_CUBE_EDGE) -> objects.ObjectShape:
@@ -158,9 +156,7 @@ def test_options_compose_and_none_is_the_plain_task() -> None:
     assert _geoms_by_body(_compiled("franka_pick", object="cube")) == plain
 
 
-@pytest.mark.parametrize(
-    ("option", "value", "valid"), [("object", "teapot", "banana"), ("distractor", "big", "size")]
-)
+@pytest.mark.parametrize(("option", "value", "valid"), [("object", "teapot", "banana"), ("distractor", "big", "size")])
 def test_unknown_option_values_raise_at_make_env(option: str, value: str, valid: str) -> None:
     with pytest.raises(ValueError, match=rf"'{value}'.*{valid}"):
         make_env("franka_pick", 1, pixels=False, **{option: value})

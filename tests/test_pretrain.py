@@ -58,15 +58,11 @@ def test_checkpoints_load_back_bit_exactly_and_resume_continues_exactly(tmp_path
     pool = ImagePool(smooth_images(), 128)
     straight = tiny_mae()
     pretrain(straight, pool, settings(), tmp_path / "a")
-    reloaded = build_mae(
-        "vit_tiny", tmp_path / "a" / "checkpoint-000004.pth", img_size=IMG, patch_size=8, **TINY
-    )
+    reloaded = build_mae("vit_tiny", tmp_path / "a" / "checkpoint-000004.pth", img_size=IMG, patch_size=8, **TINY)
     for key, value in straight.state_dict().items():
         assert torch.equal(reloaded.state_dict()[key], value), key
     resumed = tiny_mae(seed=123)  # different init: everything must come from the checkpoint
-    result = pretrain(
-        resumed, pool, settings(), tmp_path / "b", resume=tmp_path / "a" / "checkpoint-000002.pth"
-    )
+    result = pretrain(resumed, pool, settings(), tmp_path / "b", resume=tmp_path / "a" / "checkpoint-000002.pth")
     assert len(result.losses) == 2
     for key, value in straight.state_dict().items():
         assert torch.equal(resumed.state_dict()[key], value), key

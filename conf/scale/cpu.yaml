@@ -3,7 +3,7 @@ name: cpu
 num_envs: 32
 horizon: 32
 image_size: 64
-iterations: 150
+iterations: 120
 num_workers: 2
 checkpoint_every: 10
 threads: 1            # torch threads: 2 OpenMP threads spin against the render workers and collapse

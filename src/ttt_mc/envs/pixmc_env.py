@@ -83,9 +83,7 @@ class PixMCEnv(EnvBase):
         n, dof = self.num_envs, self.robot.num_dofs
         obs = {
             "proprio": Unbounded((n, 2 * dof), dtype=torch.float32, device=self.device),
-            "state": Unbounded(
-                (n, 2 * dof + self.task.task_state_dim), dtype=torch.float32, device=self.device
-            ),
+            "state": Unbounded((n, 2 * dof + self.task.task_state_dim), dtype=torch.float32, device=self.device),
             "success": Binary(n=1, shape=(n, 1), dtype=torch.bool, device=self.device),
         }
         if self.from_pixels:
@@ -118,9 +116,7 @@ class PixMCEnv(EnvBase):
         return self._observation()
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = np.clip(
-            tensordict["action"].detach().cpu().numpy().astype(np.float64), -C.ACTION_CLIP, C.ACTION_CLIP
-        )
+        action = np.clip(tensordict["action"].detach().cpu().numpy().astype(np.float64), -C.ACTION_CLIP, C.ACTION_CLIP)
         self._targets = np.clip(self._targets + self._speed * action, self.sim.lower, self.sim.upper)
         self.sim.step(self._targets)
         self._progress += 1
@@ -162,9 +158,7 @@ class PixMCEnv(EnvBase):
         if self.task.success_rule is SuccessRule.ANY:
             self._success_count = np.maximum(count, condition.astype(np.int64) * C.SUCCESS_HOLD_STEPS)
         else:
-            self._success_count = np.where(
-                condition, count + 1, np.where(count >= C.SUCCESS_HOLD_STEPS, count, 0)
-            )
+            self._success_count = np.where(condition, count + 1, np.where(count >= C.SUCCESS_HOLD_STEPS, count, 0))
 
     @property
     def success(self) -> np.ndarray:
@@ -174,15 +168,11 @@ class PixMCEnv(EnvBase):
         """[2 (q - lower) / (upper - lower) - 1, 0.1 qdot], clipped to +-5 (spec 1.6)."""
         lo, hi = self.sim.lower, self.sim.upper
         q_scaled = 2.0 * (self.sim.q - lo) / (hi - lo) - 1.0
-        return np.clip(
-            np.concatenate([q_scaled, C.DOF_VELOCITY_SCALE * self.sim.qd], axis=1), -C.OBS_CLIP, C.OBS_CLIP
-        )
+        return np.clip(np.concatenate([q_scaled, C.DOF_VELOCITY_SCALE * self.sim.qd], axis=1), -C.OBS_CLIP, C.OBS_CLIP)
 
     def _observation(self) -> TensorDictBase:
         proprio = self.proprio()
-        state = np.clip(
-            np.concatenate([proprio, self.task.task_state(self.sim)], axis=1), -C.OBS_CLIP, C.OBS_CLIP
-        )
+        state = np.clip(np.concatenate([proprio, self.task.task_state(self.sim)], axis=1), -C.OBS_CLIP, C.OBS_CLIP)
         obs = {
             "proprio": torch.as_tensor(proprio, dtype=torch.float32, device=self.device),
             "state": torch.as_tensor(state, dtype=torch.float32, device=self.device),

@@ -68,9 +68,7 @@ class LocalRenderer:
 class RenderPool:
     """``num_workers`` processes (one core each, LP_NUM_THREADS=1) rendering fixed slices of the envs."""
 
-    def __init__(
-        self, model: mujoco.MjModel, camera: str, size: int, num_envs: int, num_workers: int
-    ) -> None:
+    def __init__(self, model: mujoco.MjModel, camera: str, size: int, num_envs: int, num_workers: int) -> None:
         width = render_state_width(model)
         self._shm = [
             shared_memory.SharedMemory(create=True, size=max(1, n))

@@ -27,9 +27,7 @@ class RobotDescription:
         n = len(self.joint_names)
         for field in ("actuator_names", "default_qpos", "lower", "upper", "speed_scale"):
             if len(getattr(self, field)) != n:
-                raise ValueError(
-                    f"{self.name}: {field} has {len(getattr(self, field))} entries, expected {n}"
-                )
+                raise ValueError(f"{self.name}: {field} has {len(getattr(self, field))} entries, expected {n}")
 
     @property
     def num_dofs(self) -> int:

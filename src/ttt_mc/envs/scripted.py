@@ -77,9 +77,7 @@ def rotation_error(current: np.ndarray, desired: np.ndarray) -> np.ndarray:
     return current @ err
 
 
-def closest_frame(
-    current: np.ndarray, approach: Sequence[float], closings: Sequence[Sequence[float]]
-) -> np.ndarray:
+def closest_frame(current: np.ndarray, approach: Sequence[float], closings: Sequence[Sequence[float]]) -> np.ndarray:
     """Of the frames ``frame(approach, +-c)`` per candidate finger axis ``c``, the one nearest ``current``.
 
     A parallel gripper is symmetric under a half turn about its approach axis (a cube under quarter turns),

@@ -23,9 +23,7 @@ ARM_CONTACT_SENSOR_PREFIX = "arm_contact_"
 class BatchSim:
     """N simulations of ``model`` with the robot described by ``robot``; arrays are (N, ...) float64 numpy."""
 
-    def __init__(
-        self, model: mujoco.MjModel, robot: RobotDescription, num_envs: int, nthread: int = 1
-    ) -> None:
+    def __init__(self, model: mujoco.MjModel, robot: RobotDescription, num_envs: int, nthread: int = 1) -> None:
         self.model = model
         self.robot = robot
         self.num_envs = num_envs
@@ -125,9 +123,7 @@ class BatchSim:
     def render_state(self) -> np.ndarray:
         """(N, nq + 7 nmocap) rows: everything a renderer needs to reproduce each env's picture."""
         n = self.num_envs
-        return np.concatenate(
-            [self._qpos, self._mocap_pos.reshape(n, -1), self._mocap_quat.reshape(n, -1)], axis=1
-        )
+        return np.concatenate([self._qpos, self._mocap_pos.reshape(n, -1), self._mocap_quat.reshape(n, -1)], axis=1)
 
 
 def render_state_width(model: mujoco.MjModel) -> int:

@@ -202,9 +202,7 @@ def _check_architecture(state: dict, model: nn.Module, path: Path, label: str) -
         if proj.shape[0] != width:
             raise CheckpointError(f"{path}: width {proj.shape[0]} does not match {label}'s {width}")
         if proj.shape[-1] != encoder.patch_size:
-            raise CheckpointError(
-                f"{path}: patch size {proj.shape[-1]} does not match {label}'s {encoder.patch_size}"
-            )
+            raise CheckpointError(f"{path}: patch size {proj.shape[-1]} does not match {label}'s {encoder.patch_size}")
     checks = [("blocks", len(encoder.blocks), "encoder blocks")]
     if isinstance(model, MaskedAutoencoderViT):
         checks.append(("decoder_blocks", len(model.decoder_blocks), "decoder blocks"))
@@ -227,9 +225,7 @@ def _resize_pos_embeds(state: dict, grid_size: int, path: Path) -> dict[str, tup
         old = state[key].float()
         old_grid = round((old.shape[1] - 1) ** 0.5)
         if old_grid**2 != old.shape[1] - 1:
-            raise CheckpointError(
-                f"{path}: {key} has {old.shape[1]} tokens, not a cls token plus a square grid"
-            )
+            raise CheckpointError(f"{path}: {key} has {old.shape[1]} tokens, not a cls token plus a square grid")
         state[key] = resize_pos_embed(old, grid_size)
         resized[key] = (old_grid, grid_size)
     return resized

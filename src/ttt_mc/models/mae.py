@@ -281,9 +281,7 @@ class MaskedAutoencoderViT(nn.Module):
         x = torch.einsum("nhwpqc->nchpwq", x.reshape(x.shape[0], h, h, p, p, 3))
         return x.reshape(x.shape[0], 3, h * p, h * p)
 
-    def random_masking(
-        self, x: torch.Tensor, mask_ratio: float
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def random_masking(self, x: torch.Tensor, mask_ratio: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Keep ``int(L * (1 - mask_ratio))`` random tokens per sample (argsort of uniform noise).
 
         Returns the kept tokens, the binary mask (N, L) with 1 = removed, and ``ids_restore`` to unshuffle.
@@ -300,9 +298,7 @@ class MaskedAutoencoderViT(nn.Module):
         mask[:, :len_keep] = 0
         return kept, torch.gather(mask, 1, ids_restore), ids_restore
 
-    def forward_encoder(
-        self, imgs: torch.Tensor, mask_ratio: float
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def forward_encoder(self, imgs: torch.Tensor, mask_ratio: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Encode the visible patches: (latent (N, 1 + kept, D) after ``norm``, mask, ids_restore)."""
         enc = self.encoder
         x, mask, ids_restore = self.random_masking(enc.embed_patches(imgs), mask_ratio)
@@ -330,9 +326,7 @@ class MaskedAutoencoderViT(nn.Module):
         loss = ((pred.float() - target) ** 2).mean(dim=-1)
         return (loss * mask).sum() / mask.sum()
 
-    def forward(
-        self, imgs: torch.Tensor, mask_ratio: float = 0.75
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def forward(self, imgs: torch.Tensor, mask_ratio: float = 0.75) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """(loss, pred, mask); the loss is computed in fp32 even inside an autocast region."""
         latent, mask, ids_restore = self.forward_encoder(imgs, mask_ratio)
         pred = self.forward_decoder(latent, ids_restore)

@@ -35,9 +35,7 @@ def run(cfg: DictConfig, out_dir: Path) -> None:
     if result.losses:
         print(f"loss: first step {result.losses[0]:.4f}, last step {result.losses[-1]:.4f}")
     print(f"checkpoint: {result.checkpoint}")
-    print(
-        f"throughput: {result.imgs_per_s:.1f} img/s (batch {settings.batch_size}, {len(pool)} source images)"
-    )
+    print(f"throughput: {result.imgs_per_s:.1f} img/s (batch {settings.batch_size}, {len(pool)} source images)")
     if cfg.export is not None:
         meta = {"encoder": enc.name, "img_size": enc.img_size, "steps": settings.steps, "config": config}
         path = save_mae_checkpoint(cfg.export, mae, dtype=EXPORT_DTYPES[cfg.export_dtype], meta=meta)

@@ -45,9 +45,7 @@ def _to_chw_uint8(array: np.ndarray) -> torch.Tensor:
     """HxW or HxWxC uint8 array -> (3, H, W) uint8 tensor (gray repeated, alpha dropped)."""
     if array.ndim == 2:
         array = np.repeat(array[:, :, None], 3, axis=2)
-    return (
-        torch.from_numpy(np.array(array[:, :, :3])).permute(2, 0, 1).contiguous()
-    )  # copy: PIL arrays are read-only
+    return torch.from_numpy(np.array(array[:, :, :3])).permute(2, 0, 1).contiguous()  # copy: PIL arrays are read-only
 
 
 def _resize(img: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:

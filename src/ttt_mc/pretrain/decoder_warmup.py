@@ -40,8 +40,7 @@ def warmup_decoder(
     info = getattr(mae, "checkpoint_info", None)
     reason = f"{info.path} has no decoder" if info is not None and not info.has_decoder else "requested"
     warnings.warn(
-        f"warming up the MAE decoder ({reason}): {steps} decoder-only steps on {len(images)} images, "
-        "encoder frozen",
+        f"warming up the MAE decoder ({reason}): {steps} decoder-only steps on {len(images)} images, encoder frozen",
         stacklevel=2,
     )
     device = next(mae.parameters()).device

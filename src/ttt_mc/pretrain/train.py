@@ -48,9 +48,7 @@ class PretrainSettings:
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)}")
         if self.warmup_steps < 0 or self.base_lr <= 0:
-            raise ValueError(
-                f"need warmup_steps >= 0 and base_lr > 0, got {self.warmup_steps}, {self.base_lr}"
-            )
+            raise ValueError(f"need warmup_steps >= 0 and base_lr > 0, got {self.warmup_steps}, {self.base_lr}")
         if not 0.0 <= self.mask_ratio < 1.0:
             raise ValueError(f"mask_ratio must be in [0, 1), got {self.mask_ratio}")
         self.betas = tuple(self.betas)
@@ -92,9 +90,7 @@ def param_groups(model: torch.nn.Module, weight_decay: float) -> list[dict]:
 
 
 def make_optimizer(mae: MaskedAutoencoderViT, settings: PretrainSettings) -> torch.optim.AdamW:
-    return torch.optim.AdamW(
-        param_groups(mae, settings.weight_decay), lr=settings.peak_lr, betas=settings.betas
-    )
+    return torch.optim.AdamW(param_groups(mae, settings.weight_decay), lr=settings.peak_lr, betas=settings.betas)
 
 
 def train_step(
@@ -149,9 +145,7 @@ def pretrain(
             settings.crop_scale,
             settings.crop_ratio,
         )
-        result.losses.append(
-            train_step(mae, optimizer, pixels.to(device), settings.mask_ratio, settings.bf16)
-        )
+        result.losses.append(train_step(mae, optimizer, pixels.to(device), settings.mask_ratio, settings.bf16))
         done = step + 1
         if done % settings.log_every == 0 or done == settings.steps:
             rate = settings.batch_size * (done - start) / (time.perf_counter() - begin)

@@ -179,6 +179,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
     tic = time.perf_counter()
     try:
         for iteration, batch in enumerate(collector, start=start_iteration):
+            collected = time.perf_counter()
             # ---- episode statistics (PixMC: success of the last 200 finished episodes) ----
             done = batch["next", "done"].squeeze(-1)
             successes.extend(batch["next", "success"][done].float().flatten().tolist())
@@ -221,6 +222,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
                     stats["loss_critic"] += losses["loss_critic"].item()
 
             # ---- test-time training of the encoder (every K iterations) ----
+            updated = time.perf_counter()
             if ttt is not None:
                 ttt()
             collector.update_policy_weights_()
@@ -228,6 +230,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
             # ---- bookkeeping ----
             frames += frames_per_batch
             now = time.perf_counter()
+            seconds = {"collect_s": collected - tic, "update_s": updated - collected, "ttt_s": now - updated}
             elapsed += now - tic
             tic = now
             n_updates = cfg.ppo.epochs * cfg.ppo.minibatches
@@ -236,6 +239,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
                 "frames": frames,
                 "wall_time_s": round(elapsed, 3),
                 "fps": round(frames / max(elapsed, 1e-9), 1),
+                **{name: round(value, 3) for name, value in seconds.items()},
                 "reward_mean": batch["next", "reward"].mean().item(),
                 "episode_return": float(np.mean(returns)) if returns else float("nan"),
                 "success_rate": float(np.mean(successes)) if successes else 0.0,

@@ -173,9 +173,7 @@ def _add_handle(drawer: mujoco.MjsBody) -> None:
         y_in, y_out = sign * (hy - 0.016), sign * hy
         lo, hi = (hx0, min(y_in, y_out), hz0), (bar_x0, max(y_in, y_out), hz1)
         _box(drawer, f"drawer_handle_standoff_{side}", lo, hi, HANDLE_RGBA, density=DRAWER_DENSITY)
-    drawer.add_site(
-        name=NAMES.handle_site, pos=HANDLE_GRASP_OFFSET, size=(0.005, 0.0, 0.0), rgba=(1, 0, 0, 0)
-    )
+    drawer.add_site(name=NAMES.handle_site, pos=HANDLE_GRASP_OFFSET, size=(0.005, 0.0, 0.0), rgba=(1, 0, 0, 0))
 
 
 def _add_props(spec: mujoco.MjSpec) -> None:

@@ -145,9 +145,7 @@ def _add_arm(spec: mujoco.MjSpec, cls: dict[str, mujoco.MjsDefault]) -> mujoco.M
 
 def _add_hand(spec: mujoco.MjSpec, link7: mujoco.MjsBody, cls: dict[str, mujoco.MjsDefault]) -> None:
     """panda_hand (fixed to link7), the wrist camera, and the two independently driven fingers."""
-    hand = link7.add_body(
-        name="panda_hand", pos=[0, 0, FLANGE_Z], quat=rpy_to_quat(0, 0, HAND_YAW), gravcomp=1.0
-    )
+    hand = link7.add_body(name="panda_hand", pos=[0, 0, FLANGE_Z], quat=rpy_to_quat(0, 0, HAND_YAW), gravcomp=1.0)
     hand.add_geom(
         default=cls["hand"],
         type=mujoco.mjtGeom.mjGEOM_BOX,

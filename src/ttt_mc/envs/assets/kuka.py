@@ -384,9 +384,7 @@ def _add_link(
             range=[drive.lower * unit, drive.upper * unit],
             armature=drive.armature,
         )
-        act = spec.add_actuator(
-            name=f"act_{link.joint}", target=link.joint, trntype=mujoco.mjtTrn.mjTRN_JOINT
-        )
+        act = spec.add_actuator(name=f"act_{link.joint}", target=link.joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.set_to_position(kp=drive.kp, kv=drive.kd)
         act.ctrlrange = [drive.lower, drive.upper]
         act.ctrllimited = True
@@ -400,9 +398,7 @@ def _add_sites_and_camera(spec: mujoco.MjSpec) -> None:
         spec.body(f"{finger}_link_3").add_site(
             name=site, pos=list(FINGERTIP_OFFSETS[finger]), size=[0.005, 0, 0], group=4
         )
-    camera = spec.body("allegro_mount").add_camera(
-        name=CAMERA_NAME, pos=list(CAMERA_POS), fovy=C.FRANKA_CAMERA_FOVY
-    )
+    camera = spec.body("allegro_mount").add_camera(name=CAMERA_NAME, pos=list(CAMERA_POS), fovy=C.FRANKA_CAMERA_FOVY)
     camera.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
     camera.alt.xyaxes = list(CAMERA_XYAXES)
 
@@ -413,9 +409,7 @@ def add_kuka(spec: mujoco.MjSpec, self_collision: bool = False) -> RobotDescript
     The scene must integrate with ``implicitfast`` (``scene.new_scene`` does) for the drives to be stable.
     """
     if spec.body("iiwa7_base_link") is not None:
-        raise ValueError(
-            "add_kuka: this spec already has a Kuka (body 'iiwa7_base_link'); add one robot per scene"
-        )
+        raise ValueError("add_kuka: this spec already has a Kuka (body 'iiwa7_base_link'); add one robot per scene")
     classes = _geom_classes(spec, self_collision)
     bodies = {"": spec.worldbody}
     for link in kuka_links():

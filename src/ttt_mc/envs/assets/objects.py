@@ -76,18 +76,14 @@ def _decoration(body: mujoco.MjsBody, name: str, **kw) -> None:
 def _cube_geoms(edge: float, rgba: Sequence[float]) -> Callable[[mujoco.MjsBody, str], None]:
     def add(body: mujoco.MjsBody, name: str) -> None:
         h = edge / 2
-        _physics(
-            body.add_geom(name=f"{name}_cube", type=mujoco.mjtGeom.mjGEOM_BOX, size=(h, h, h), rgba=rgba)
-        )
+        _physics(body.add_geom(name=f"{name}_cube", type=mujoco.mjtGeom.mjGEOM_BOX, size=(h, h, h), rgba=rgba))
 
     return add
 
 
 def _sphere_geoms(radius: float, rgba: Sequence[float]) -> Callable[[mujoco.MjsBody, str], None]:
     def add(body: mujoco.MjsBody, name: str) -> None:
-        geom = body.add_geom(
-            name=f"{name}_sphere", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=(radius, 0, 0), rgba=rgba
-        )
+        geom = body.add_geom(name=f"{name}_sphere", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=(radius, 0, 0), rgba=rgba)
         _physics(geom)
 
     return add
@@ -95,9 +91,7 @@ def _sphere_geoms(radius: float, rgba: Sequence[float]) -> Callable[[mujoco.MjsB
 
 def _add_box(body: mujoco.MjsBody, name: str) -> None:
     """Cracker-box-like cuboid: red box with a lighter label panel on the side facing the robot."""
-    geom = body.add_geom(
-        name=f"{name}_box", type=mujoco.mjtGeom.mjGEOM_BOX, size=BOX_HALF, rgba=(0.78, 0.12, 0.1, 1)
-    )
+    geom = body.add_geom(name=f"{name}_box", type=mujoco.mjtGeom.mjGEOM_BOX, size=BOX_HALF, rgba=(0.78, 0.12, 0.1, 1))
     _physics(geom, BOX_MASS)
     hx, hy, hz = BOX_HALF
     label = {
@@ -112,9 +106,7 @@ def _add_can(body: mujoco.MjsBody, name: str) -> None:
     """Soup-can-like cylinder with a grey lid."""
     size = (CAN_RADIUS, CAN_HALF_HEIGHT, 0)
     _physics(
-        body.add_geom(
-            name=f"{name}_can", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=size, rgba=(0.75, 0.1, 0.12, 1)
-        ),
+        body.add_geom(name=f"{name}_can", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=size, rgba=(0.75, 0.1, 0.12, 1)),
         CAN_MASS,
     )
     lid = {
@@ -143,9 +135,7 @@ def _add_mug(body: mujoco.MjsBody, name: str) -> None:
         ("handle_grip", (0, MUG_RADIUS + reach - t, 0), (t, t, MUG_HALF_HEIGHT * 0.6 + t)),
     )
     for part, pos, half in parts:
-        geom = body.add_geom(
-            name=f"{name}_mug_{part}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=pos, size=half, rgba=rgba
-        )
+        geom = body.add_geom(name=f"{name}_mug_{part}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=pos, size=half, rgba=rgba)
         _physics(geom, MUG_MASS * 0.05)
     opening = {
         "type": mujoco.mjtGeom.mjGEOM_CYLINDER,
@@ -158,9 +148,7 @@ def _add_mug(body: mujoco.MjsBody, name: str) -> None:
 def _banana_points() -> np.ndarray:
     """Capsule joint points along a flat arc, shifted so their bounding box is centred on the origin."""
     angles = np.linspace(-BANANA_ARC_ANGLE / 2, BANANA_ARC_ANGLE / 2, BANANA_SEGMENTS + 1)
-    pts = np.stack(
-        [BANANA_ARC_RADIUS * np.cos(angles), BANANA_ARC_RADIUS * np.sin(angles), np.zeros_like(angles)], 1
-    )
+    pts = np.stack([BANANA_ARC_RADIUS * np.cos(angles), BANANA_ARC_RADIUS * np.sin(angles), np.zeros_like(angles)], 1)
     return pts - (pts.min(0) + pts.max(0)) / 2
 
 
@@ -248,9 +236,7 @@ def sample_separated_xy(
                 placed.append(xy)
                 break
         else:
-            raise RuntimeError(
-                f"could not place object {i} (radius {r}) without overlap in {max_tries} tries"
-            )
+            raise RuntimeError(f"could not place object {i} (radius {r}) without overlap in {max_tries} tries")
     return np.stack(placed)
 
 

@@ -58,9 +58,7 @@ def _add_floor(spec: mujoco.MjSpec) -> None:
         width=64,
         height=64,
     )
-    mat = spec.add_material(
-        name="floor", texrepeat=[1 / (2 * FLOOR_SQUARE_M)] * 2, texuniform=True, reflectance=0
-    )
+    mat = spec.add_material(name="floor", texrepeat=[1 / (2 * FLOOR_SQUARE_M)] * 2, texuniform=True, reflectance=0)
     mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "checker"
     spec.worldbody.add_geom(
         name="floor",

@@ -52,9 +52,7 @@ class TaskSpec:
     task_state: Callable[[BatchSim], np.ndarray]  # (N, K): the oracle features after the proprio prefix
     task_state_dim: int
     success_rule: SuccessRule = SuccessRule.HOLD
-    failure: Condition | None = (
-        None  # task-specific termination (object drop); arm contact/timeout are common
-    )
+    failure: Condition | None = None  # task-specific termination (object drop); arm contact/timeout are common
     # Task-specific make_env options: name -> function returning the task with that option applied (variants).
     options: Mapping[str, Callable[[TaskSpec, object], TaskSpec]] = field(default_factory=dict)
 

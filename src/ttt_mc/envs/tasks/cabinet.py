@@ -82,9 +82,7 @@ def drawer_opening(sim: BatchSim) -> np.ndarray:
 
 def _handle_dists(sim: BatchSim) -> tuple[np.ndarray, np.ndarray]:
     h = handle_pos(sim)
-    return tuple(
-        np.maximum(np.linalg.norm(h - tip, axis=1), FRANKA_FINGER_DIST_MIN) for tip in fingertips(sim)
-    )
+    return tuple(np.maximum(np.linalg.norm(h - tip, axis=1), FRANKA_FINGER_DIST_MIN) for tip in fingertips(sim))
 
 
 def _around(sim: BatchSim) -> np.ndarray:
@@ -120,17 +118,13 @@ FRANKA_CABINET = TaskSpec(
     reward_terms={
         "handle_dist_reward": _handle_dist_reward,
         "around_handle_reward": lambda sim, a: AROUND_HANDLE_REWARD_SCALE * _around(sim),
-        "open_bonus_reward": lambda sim, a: (
-            OPEN_BONUS_REWARD_SCALE * 0.5 * (drawer_opening(sim) > FRANKA_OPEN_MIN)
-        ),
+        "open_bonus_reward": lambda sim, a: OPEN_BONUS_REWARD_SCALE * 0.5 * (drawer_opening(sim) > FRANKA_OPEN_MIN),
         "goal_dist_reward": lambda sim, a: GOAL_DIST_REWARD_SCALE * drawer_opening(sim),
         "open_pose_reward": lambda sim, a: (
             OPEN_POSE_REWARD_SCALE * _around(sim) * _at_handle(sim) * drawer_opening(sim) * 2.0
         ),
         "goal_bonus_reward": lambda sim, a: (
-            GOAL_BONUS_REWARD_SCALE
-            * 0.5
-            * (DRAWER_FULL_OPEN - drawer_opening(sim) <= FRANKA_GOAL_BONUS_TO_GOAL)
+            GOAL_BONUS_REWARD_SCALE * 0.5 * (DRAWER_FULL_OPEN - drawer_opening(sim) <= FRANKA_GOAL_BONUS_TO_GOAL)
         ),
         "action_penalty": action_penalty(ACTION_PENALTY_SCALE),
     },

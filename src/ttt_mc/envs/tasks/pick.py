@@ -126,9 +126,7 @@ def fingertip_dist_reward(sim: BatchSim) -> np.ndarray:
     )
 
 
-def franka_object_rewards(
-    scene: ObjectScene, goal_dist: Callable[[BatchSim], np.ndarray]
-) -> dict[str, RewardTerm]:
+def franka_object_rewards(scene: ObjectScene, goal_dist: Callable[[BatchSim], np.ndarray]) -> dict[str, RewardTerm]:
     """The FrankaPick/FrankaMove reward terms; only ``goal_dist`` (og_d) differs between the two."""
 
     def above(sim: BatchSim) -> np.ndarray:
@@ -137,9 +135,7 @@ def franka_object_rewards(
     return {
         "fingertip_dist_reward": lambda sim, a: FRANKA_FINGER_DIST_SCALE * fingertip_dist_reward(sim),
         "lift_bonus_reward": lambda sim, a: FRANKA_LIFT_BONUS_SCALE * 0.5 * above(sim),
-        "height_dist_reward": lambda sim, a: (
-            FRANKA_HEIGHT_DIST_SCALE * above(sim) / (FRANKA_DIST_EPS + goal_dist(sim))
-        ),
+        "height_dist_reward": lambda sim, a: FRANKA_HEIGHT_DIST_SCALE * above(sim) / (FRANKA_DIST_EPS + goal_dist(sim)),
         "height_bonus_reward": lambda sim, a: (
             FRANKA_HEIGHT_BONUS_SCALE * 0.5 * (goal_dist(sim) <= FRANKA_HEIGHT_BONUS_RADIUS)
         ),
@@ -155,9 +151,7 @@ def dropped(scene: ObjectScene, threshold: float) -> Callable[[BatchSim], np.nda
 def object_options(build: Callable[[ObjectScene], TaskSpec], scene: ObjectScene) -> dict:
     """make_env options ``object`` and ``distractor``: rebuild the task with that ``scene`` field replaced."""
     return {
-        field: (
-            lambda task, value, field=field: build(dataclasses.replace(scene, **{field: value}).validate())
-        )
+        field: (lambda task, value, field=field: build(dataclasses.replace(scene, **{field: value}).validate()))
         for field in ("object", "distractor")
     }
 
@@ -169,9 +163,7 @@ def _height_dist(sim: BatchSim) -> np.ndarray:
 def _franka_pick_state(sim: BatchSim) -> np.ndarray:
     left, right = fingertips(sim)
     obj = object_pos(sim)
-    return np.concatenate(
-        [left, right, obj, obj - left, obj - right, FRANKA_GOAL_HEIGHT - obj[:, 2:]], axis=1
-    )
+    return np.concatenate([left, right, obj, obj - left, obj - right, FRANKA_GOAL_HEIGHT - obj[:, 2:]], axis=1)
 
 
 FRANKA_SCENE = ObjectScene(objects.FRANKA_CUBE_EDGE)
@@ -246,9 +238,7 @@ def kuka_tip_dist_reward(point: Callable[[BatchSim], np.ndarray], dist_min: floa
     }
 
 
-def kuka_object_rewards(
-    scene: ObjectScene, goal_dist: Callable[[BatchSim], np.ndarray]
-) -> dict[str, RewardTerm]:
+def kuka_object_rewards(scene: ObjectScene, goal_dist: Callable[[BatchSim], np.ndarray]) -> dict[str, RewardTerm]:
     """The KukaPick/KukaMove reward terms; only ``goal_dist`` (og_d) differs between the two."""
 
     def above(sim: BatchSim) -> np.ndarray:
@@ -257,9 +247,7 @@ def kuka_object_rewards(
     return {
         **kuka_tip_dist_reward(object_pos, KUKA_TIP_DIST_MIN),
         "lift_bonus_reward": lambda sim, a: KUKA_LIFT_BONUS_SCALE * 0.5 * above(sim),
-        "height_dist_reward": lambda sim, a: (
-            KUKA_HEIGHT_DIST_SCALE * above(sim) / (KUKA_DIST_EPS + goal_dist(sim))
-        ),
+        "height_dist_reward": lambda sim, a: KUKA_HEIGHT_DIST_SCALE * above(sim) / (KUKA_DIST_EPS + goal_dist(sim)),
         "height_bonus_reward": lambda sim, a: (
             KUKA_HEIGHT_BONUS_SCALE * 0.5 * (goal_dist(sim) <= KUKA_HEIGHT_BONUS_RADIUS)
         ),
