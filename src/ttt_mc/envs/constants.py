@@ -38,6 +38,17 @@ FRANKA_ARM_ARMATURE = 0.01  # ours (small, keeps the PD well conditioned)
 FRICTION = (1.0, 0.005, 0.0001)  # MuJoCo default sliding/torsional/rolling
 PAD_FRICTION = (1.5, 0.01, 0.0001)  # rubber finger pads grip a little better
 ARM_CONTACT_TERMINATES = True  # spec 1.8 (any arm-link contact here; the spec uses net force > 1 N)
+OBJECT_DENSITY = 1000.0  # kg/m^3: Isaac Gym's AssetOptions default density -> 4.5 cm cube = 0.091 kg
+OBJECT_FRICTION = FRICTION  # sliding (Isaac Gym default 1.0), torsional, rolling
+OBJECT_CONDIM = 4  # torsional friction, so a cube pinched by two fingertips does not spin freely
+# ours: with MuJoCo's pyramidal cones and impratio 1 a pulled handle or lifted cube creeps out of a pinch grasp;
+# elliptic cones with impratio 10 (set by the Pick/Move/Cabinet scenes) make such grasps hold.
+GRASP_IMPRATIO = 10.0
+DRAWER_DENSITY = 500.0  # wood-like; the drawer slides horizontally, so only its inertia matters
+
+# --- Kuka drive (spec 1.3 table; armatures are ours) ----------------------------------------------------------
+KUKA_ARM_ARMATURE = 0.05  # kg m^2; below ~0.01 the 40 Nm wrist drives chatter at their clamp
+KUKA_HAND_ARMATURE = 0.003  # kg m^2; trades chatter at the 0.7 Nm clamp against tracking lag
 
 # --- rendering (franka_camera.md) ---------------------------------------------------------------------------
 FRANKA_CAMERA_FOVY = 104.95  # square pixels, the 224x224 centre crop of a 298x224 hfov-120 sensor

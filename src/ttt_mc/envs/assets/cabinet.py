@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from ttt_mc.envs import constants as C
 from ttt_mc.envs.assets.spec_utils import ENV_CONAFFINITY, ENV_CONTYPE
 
 # --- geometry, all in the cabinet frame unless noted (spec §2.2, from the Sektion mesh bounding boxes) ---
@@ -40,7 +41,6 @@ DRAWER_HALF_Y = 0.379
 DRAWER_Z = (-0.042, 0.062)
 DRAWER_FLOOR_TOP = -0.04  # props (0.08 m) then rest with their centres at the drawer-frame z, as in PixMC
 DRAWER_WALL = 0.01  # drawer wall and floor thickness [chosen]
-DRAWER_DENSITY = 500.0  # wood-like [chosen]; the drawer slides horizontally, so only its inertia matters
 
 HANDLE_X = (0.273, 0.311)  # drawer_handle.obj extent, drawer frame
 HANDLE_HALF_Y = 0.084
@@ -148,7 +148,7 @@ def _add_drawer(cab: mujoco.MjsBody) -> None:
     (x0, x1), (z0, z1), t = DRAWER_X, DRAWER_Z, DRAWER_WALL
     box_y = BODY_HALF_Y - PANEL - 0.004  # drawer box fits between the carcass sides; the front covers them
     front_x = x1 - FRONT
-    kw = {"density": DRAWER_DENSITY}
+    kw = {"density": C.DRAWER_DENSITY}
     _box(
         drawer,
         "drawer_floor",
@@ -168,11 +168,11 @@ def _add_handle(drawer: mujoco.MjsBody) -> None:
     """Handle bar filling drawer_handle.obj's bounding box: a bar held off the front by two standoffs."""
     (hx0, hx1), hy, (hz0, hz1) = HANDLE_X, HANDLE_HALF_Y, HANDLE_Z
     bar_x0 = hx1 - HANDLE_BAR_DEPTH
-    _box(drawer, "drawer_handle_bar", (bar_x0, -hy, hz0), (hx1, hy, hz1), HANDLE_RGBA, density=DRAWER_DENSITY)
+    _box(drawer, "drawer_handle_bar", (bar_x0, -hy, hz0), (hx1, hy, hz1), HANDLE_RGBA, density=C.DRAWER_DENSITY)
     for side, sign in (("left", 1.0), ("right", -1.0)):
         y_in, y_out = sign * (hy - 0.016), sign * hy
         lo, hi = (hx0, min(y_in, y_out), hz0), (bar_x0, max(y_in, y_out), hz1)
-        _box(drawer, f"drawer_handle_standoff_{side}", lo, hi, HANDLE_RGBA, density=DRAWER_DENSITY)
+        _box(drawer, f"drawer_handle_standoff_{side}", lo, hi, HANDLE_RGBA, density=C.DRAWER_DENSITY)
     drawer.add_site(name=NAMES.handle_site, pos=HANDLE_GRASP_OFFSET, size=(0.005, 0.0, 0.0), rgba=(1, 0, 0, 0))
 
 

@@ -17,7 +17,7 @@ Choices where Isaac Gym has no direct MuJoCo equivalent (the tests check the con
 * **PD drives**: a ``position`` actuator per joint with kp = PhysX stiffness, kv = PhysX damping and
   ``forcerange`` = PhysX effort. Like PhysX, the clamp applies to ``kp*e - kv*qdot`` together (joint
   ``damping`` would sit outside the clamp and cap the 0.7 Nm fingers at 0.05 rad/s). The scene's
-  ``implicitfast`` integrator makes kv implicit; joint armature (``ARM_ARMATURE``, ``HAND_ARMATURE``, PhysX
+  ``implicitfast`` integrator makes kv implicit; joint armature (``KUKA_*_ARMATURE`` in constants.py, PhysX
   used none) keeps the effort-clamped low-inertia joints from chattering at dt = 1/240 s.
 * **URDF joint friction/damping** are ignored (PixMC overrides damping with the drive value).
 * **Self-collision**: off by default (KukaReach's collision filter 1); ``self_collision=True`` gives filter 0
@@ -40,8 +40,6 @@ from ttt_mc.envs.assets.spec_utils import ROBOT_CONAFFINITY, ROBOT_CONTYPE, add_
 from ttt_mc.envs.robot import RobotDescription
 
 SCALE = 0.9
-ARM_ARMATURE = 0.05  # kg m^2; below ~0.01 the 40 Nm wrist drives chatter at their clamp
-HAND_ARMATURE = 0.003  # kg m^2; trades chatter at the 0.7 Nm clamp against tracking lag
 CAMERA_NAME = "kuka_wrist"
 CAMERA_POS = (0.05, 0.0, 0.02)  # allegro_mount frame, metres, not scaled (see module docstring)
 CAMERA_XYAXES = (0.0, -1.0, 0.0, -1.0, 0.0, 0.0)
@@ -133,7 +131,7 @@ def _cylinder(radius: float, start: tuple[float, ...], end: tuple[float, ...], c
 
 
 def _arm_drive(i: int) -> Drive:
-    return Drive(-ARM_LIMIT[i], ARM_LIMIT[i], ARM_KP, ARM_KD, ARM_EFFORT[i], ARM_ARMATURE)
+    return Drive(-ARM_LIMIT[i], ARM_LIMIT[i], ARM_KP, ARM_KD, ARM_EFFORT[i], C.KUKA_ARM_ARMATURE)
 
 
 def _arm_links() -> list[Link]:
@@ -313,7 +311,7 @@ def _digit_links(finger: str) -> list[Link]:
         kp, kd, ranges = FINGER_KP, FINGER_KD, FINGER_RANGE
     links, parent = [], _PALM.name
     for i in range(4):
-        drive = Drive(*ranges[i], kp[i], kd[i], HAND_EFFORT, HAND_ARMATURE)
+        drive = Drive(*ranges[i], kp[i], kd[i], HAND_EFFORT, C.KUKA_HAND_ARMATURE)
         mass, com, inertia = inertials[i]
         links.append(Link(f"{finger}_link_{i}", parent, *origins[i], drive, mass, com, inertia, (shapes[i],)))
         parent = links[-1].name

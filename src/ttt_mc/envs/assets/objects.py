@@ -17,13 +17,11 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from ttt_mc.envs import constants as C
 from ttt_mc.envs.assets.spec_utils import ENV_CONAFFINITY, ENV_CONTYPE
 
 # --- Physical constants PixMC leaves at Isaac Gym defaults [unknown in the spec; chosen here] ---
 CUBE_RGBA = (0.0, 0.447, 0.741, 1.0)  # PixMC's cube colour
-OBJECT_DENSITY = 1000.0  # kg/m^3: Isaac Gym's AssetOptions default density -> 4.5 cm cube = 0.091 kg
-OBJECT_FRICTION = (1.0, 0.005, 0.0001)  # sliding (Isaac Gym default 1.0), torsional, rolling
-OBJECT_CONDIM = 4  # torsional friction, so a cube pinched by two fingertips does not spin freely
 FRANKA_CUBE_EDGE = 0.045
 KUKA_CUBE_EDGE = 0.06
 
@@ -36,11 +34,6 @@ MUG_HANDLE_REACH, MUG_HANDLE_THICK = 0.03, 0.008
 BANANA_RADIUS, BANANA_ARC_RADIUS, BANANA_ARC_ANGLE, BANANA_SEGMENTS, BANANA_MASS = 0.018, 0.12, 1.5, 5, 0.066
 DISTRACTOR_SIZE_SCALE = 4.0 / 3.0  # "size" distractor edge: 6 cm next to the Franka cube
 DISTRACTOR_GREEN = (0.13, 0.62, 0.24, 1.0)
-
-# MuJoCo's default pyramidal cones with impratio 1 let soft contacts creep: a pinched object slowly slides out
-# of the fingers under a sustained load (PhysX shows no such creep). Elliptic cones with impratio 10, the
-# setting MuJoCo recommends for grasping, hold it. [ours]
-GRASP_IMPRATIO = 10.0
 
 OBJECT_KINDS = ("cube", "box", "can", "mug", "banana")
 DISTRACTOR_KINDS = ("color", "shape", "size")
@@ -59,10 +52,10 @@ class ObjectShape:
 def _physics(geom: mujoco.MjsGeom, mass: float | None = None) -> mujoco.MjsGeom:
     """Apply the shared contact settings; give the geom an explicit mass, or the shared density."""
     geom.contype, geom.conaffinity = ENV_CONTYPE, ENV_CONAFFINITY
-    geom.friction = OBJECT_FRICTION
-    geom.condim = OBJECT_CONDIM
+    geom.friction = C.OBJECT_FRICTION
+    geom.condim = C.OBJECT_CONDIM
     if mass is None:
-        geom.density = OBJECT_DENSITY
+        geom.density = C.OBJECT_DENSITY
     else:
         geom.mass = mass
     return geom
@@ -203,8 +196,8 @@ def distractor_shape(kind: str, cube_edge: float) -> ObjectShape:
 
 
 def use_grasp_contacts(spec: mujoco.MjSpec) -> None:
-    """Scene-wide contact settings under which pinch grasps hold (see GRASP_IMPRATIO)."""
-    spec.option.impratio = GRASP_IMPRATIO
+    """Scene-wide contact settings under which pinch grasps hold (see constants.GRASP_IMPRATIO)."""
+    spec.option.impratio = C.GRASP_IMPRATIO
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
 
 
