@@ -206,7 +206,7 @@ def test_gallery_lists_each_option_value_once() -> None:
 def test_gallery_writes_both_views_per_variant_and_a_sheet(tmp_path) -> None:
     paths = gallery.write_gallery(tmp_path, size=32, tasks=["franka_pick"])
     names = {p.name for p in paths}
-    assert len(paths) == 2 * 8 + 1 and "gallery.png" in names
+    assert len(paths) == 2 * 8 + 2 and {"gallery.png", "tasks.png"} <= names
     assert {"franka_pick_wrist.png", "franka_pick_object-mug_overview.png"} <= names
     wrist = np.asarray(Image.open(tmp_path / "franka_pick_wrist.png").convert("RGB"))
     assert wrist.shape == (32, 32, 3) and wrist.std() > 0  # a picture, not a blank

@@ -3,7 +3,7 @@
 For each task in ``TASK_NAMES`` and each value of its variant options (``object``, ``distractor``), the
 first observation after a reset is saved as ``<task>[_<option>-<value>]_{wrist,overview}.png`` (the policy's
 wrist view, and a free camera looking at robot and props from behind the robot), plus a labelled contact sheet
-``gallery.png``.
+``gallery.png`` and a sheet of the eight plain tasks, ``tasks.png`` (the README's figure).
 """
 
 from __future__ import annotations
@@ -71,10 +71,9 @@ def save_png(image: np.ndarray, path: Path) -> None:
     Image.fromarray(image).save(path, optimize=True)
 
 
-def contact_sheet(rows: list[tuple[str, dict[str, np.ndarray]]]) -> np.ndarray:
-    """One labelled row of (wrist, overview) thumbnails per variant, in two columns of variants."""
+def contact_sheet(rows: list[tuple[str, dict[str, np.ndarray]]], cols: int = 2) -> np.ndarray:
+    """One labelled (wrist, overview) thumbnail pair per variant, ``cols`` pairs side by side."""
     cell_w, cell_h = 2 * SHEET_THUMB, SHEET_THUMB + LABEL_HEIGHT
-    cols = 2
     nrows = (len(rows) + cols - 1) // cols
     sheet = Image.new("RGB", (cols * cell_w, nrows * cell_h), "white")
     draw = ImageDraw.Draw(sheet)
@@ -101,6 +100,9 @@ def write_gallery(out: Path, size: int = 224, seed: int = 0, tasks: list[str] | 
                 written.append(out / f"{label}_{view}.png")
                 save_png(views[view], written[-1])
             rows.append((label, views))
+    plain = [(label, views) for label, views in rows if label in TASKS]
+    written.append(out / "tasks.png")
+    save_png(contact_sheet(plain, cols=4), written[-1])
     written.append(out / "gallery.png")
     save_png(contact_sheet(rows), written[-1])
     return written
