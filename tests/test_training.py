@@ -130,3 +130,15 @@ def test_encoder_only_checkpoint_gets_a_decoder_warm_up_before_ttt(tmp_path):
     )
     with pytest.warns(UserWarning, match="warming up the MAE decoder.*has no decoder"):
         train(cfg, tmp_path / "run")
+
+
+@pytest.mark.parametrize("task", ["franka_pick", "kuka_move"])
+def test_task_variant_overrides_reach_the_scene(task):
+    from ttt_mc.training.builders import build_env, task_options
+
+    cfg = tiny_cfg("oracle", f"task={task}", "task.distractor=color", "task.object=mug")
+    assert task_options(cfg.task) == {"distractor": "color", "object": "mug"}
+    env = build_env(cfg)
+    bodies = {env.base_env.model.body(i).name for i in range(env.base_env.model.nbody)}
+    env.close()
+    assert any("distractor" in name for name in bodies), sorted(bodies)

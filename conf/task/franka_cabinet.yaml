@@ -3,4 +3,3 @@ name: franka_cabinet
 iterations: 1000
 lr_state: 1.0e-3
 lr_pixels: 1.0e-3
-

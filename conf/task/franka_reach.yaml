@@ -3,4 +3,3 @@ name: franka_reach
 iterations: 500
 lr_state: 1.0e-3
 lr_pixels: 1.0e-3
-

@@ -3,4 +3,3 @@ name: kuka_cabinet
 iterations: 1000
 lr_state: 5.0e-4
 lr_pixels: 5.0e-4
-

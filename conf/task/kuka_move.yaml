@@ -3,4 +3,5 @@ name: kuka_move
 iterations: 2000
 lr_state: 5.0e-4
 lr_pixels: 5.0e-4
-
+distractor: null   # null | color | shape | size
+object: null       # null | cube | box | can | mug | banana

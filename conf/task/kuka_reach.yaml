@@ -3,4 +3,3 @@ name: kuka_reach
 iterations: 500
 lr_state: 5.0e-4
 lr_pixels: 1.5e-3
-
