@@ -30,7 +30,7 @@ ppo:                  # PixMC / MVP defaults (spec section 3)
 
 hydra:
   run:
-    dir: ${oc.select:resume,runs/${task.name}_${method.name}_${now:%Y%m%d-%H%M%S}}
+    dir: ${resume_or:${resume},runs/${task.name}_${method.name}_${now:%Y%m%d-%H%M%S}}  # a resumed run stays in its folder
   sweep:
     dir: runs/multirun_${now:%Y%m%d-%H%M%S}
     subdir: ${hydra.job.num}

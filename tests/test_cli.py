@@ -49,8 +49,9 @@ def test_unknown_names_list_the_valid_ones(tmp_path, override, valid):
     assert valid in result.stderr
 
 
-def test_resume_cannot_switch_task(tmp_path):
-    run_dir = tmp_path / "run"
-    assert run_cli("method=oracle", *TINY, f"hydra.run.dir={run_dir}", cwd=tmp_path).returncode == 0
+def test_default_run_folder_and_resume_cannot_switch_task(tmp_path):
+    assert run_cli("method=oracle", *TINY, cwd=tmp_path).returncode == 0
+    (run_dir,) = (tmp_path / "runs").iterdir()
+    assert run_dir.name.startswith("franka_reach_oracle_") and (run_dir / "checkpoint.pt").is_file()
     result = run_cli(f"resume={run_dir}", "task=franka_pick", cwd=tmp_path)
     assert result.returncode != 0 and "cannot resume" in result.stderr

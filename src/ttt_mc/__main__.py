@@ -12,6 +12,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from ttt_mc._paths import config_dir
 
+# hydra.run.dir: a resumed run writes into the folder it continues, a new run into runs/<task>_<method>_<time>.
+OmegaConf.register_new_resolver("resume_or", lambda resume, default: default if resume is None else resume)
+
 
 def resumed_config(cfg: DictConfig, overrides: list[str]) -> DictConfig:
     """The saved config of ``cfg.resume`` with the command line's dotted overrides applied."""
