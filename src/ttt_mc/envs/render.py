@@ -104,7 +104,14 @@ class RenderPool:
             self._procs.append(proc)
         self._finalizer = weakref.finalize(self, _shutdown, self._conns, self._procs, self._shm)
         for conn in self._conns:
-            _expect_ok(conn.recv())
+            try:
+                _expect_ok(conn.recv())
+            except EOFError:
+                self._finalizer()
+                raise RuntimeError(
+                    "a render worker died while starting. Workers are spawned processes: a script that builds "
+                    "an env with num_workers > 1 needs an `if __name__ == '__main__':` guard (or use num_workers=1)"
+                ) from None
 
     def render(self, state: np.ndarray, ids: np.ndarray) -> None:
         """Refresh ``self.pixels[ids]`` from ``state[ids]`` using the workers that own those envs."""

@@ -137,6 +137,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
     else:
         run.save_config(cfg)
     if start_iteration >= iterations:
+        env.close()
         return rows
 
     def checkpoint(iteration: int) -> None:
