@@ -11,8 +11,7 @@ worker-process rendering), ``pixmc_env.py`` (the TorchRL env), ``factory.py`` (`
 
 How to add a task (e.g. franka_pick in tasks/pick.py):
 1. Write props builders in ``assets/`` (``add_*(spec)``; give per-env randomised things a joint or a mocap
-body,
-   since renderers only see qpos and mocap poses).
+   body, since renderers only see qpos and mocap poses).
 2. In the family file define a ``TaskSpec`` (see tasks/base.py): ``add_robot`` (e.g. ``add_franka``),
    ``add_props``, ``episode_length``, ``reset_props(sim, ids, rng)``, ``reward_terms`` named as in the spec
    (summed), ``success`` (per-step condition), ``success_rule`` (HOLD or ANY), ``failure`` (extra

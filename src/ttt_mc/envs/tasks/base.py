@@ -2,8 +2,7 @@
 
 A task family file (reach.py, cabinet.py, ...) holds one ``TaskSpec`` per robot, written to read like the spec
 section it implements: scene props, reset ranges, named reward terms (summed), the per-step success condition
-and
-the success rule, extra termination, and the task part of the oracle state. The env (``pixmc_env.PixMCEnv``)
+and the success rule, extra termination, and the task part of the oracle state. The env (``pixmc_env.PixMCEnv``)
 does everything common: action integration, proprioception, the robot reset noise, arm-contact and timeout
 termination, the success counter, pixels.
 
