@@ -76,6 +76,18 @@ def build_mae_for(cfg: DictConfig) -> MaskedAutoencoderViT:
     return build_mae(cfg.encoder.name, checkpoint=cfg.encoder.checkpoint, img_size=cfg.scale.image_size)
 
 
+def random_action_frames(env: EnvBase, count: int) -> torch.Tensor:
+    """``count`` uint8 wrist frames (N, 3, H, W) of a random-action rollout of the batched ``env``.
+
+    Frames are taken time-major (all envs at step 0, then step 1, ...), so one env's frames are not consecutive.
+    """
+    num_envs = env.batch_size[0]
+    with torch.no_grad():
+        rollout = env.rollout(-(-count // num_envs), break_when_any_done=False)
+    pixels = rollout["pixels"].transpose(0, 1)
+    return pixels.reshape(-1, *pixels.shape[-3:])[:count]
+
+
 def warm_up_decoder_if_missing(cfg: DictConfig, mae: MaskedAutoencoderViT, env: EnvBase) -> list[float]:
     """TTT needs a decoder that reconstructs; an encoder-only checkpoint gets one trained on task frames.
 
@@ -86,10 +98,7 @@ def warm_up_decoder_if_missing(cfg: DictConfig, mae: MaskedAutoencoderViT, env: 
     ttt = cfg.method.ttt
     if info is None or info.has_decoder or ttt is None or not ttt.enabled:
         return []
-    steps = -(-ttt.decoder_warmup_frames // cfg.scale.num_envs)
-    with torch.no_grad():
-        rollout = env.rollout(steps, break_when_any_done=False)
-    frames = rollout["pixels"].reshape(-1, *rollout["pixels"].shape[-3:])[: ttt.decoder_warmup_frames]
+    frames = random_action_frames(env, ttt.decoder_warmup_frames)
     return warmup_decoder(mae, frames, ttt.decoder_warmup_steps, bf16=cfg.autocast)
 
 

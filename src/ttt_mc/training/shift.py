@@ -21,6 +21,7 @@ from ttt_mc.envs import make_env
 from ttt_mc.models import MaskedAutoencoderViT, build_mae, normalize_pixels
 from ttt_mc.pretrain.data import center_crops, load_image_pool
 from ttt_mc.pretrain.reconstruction import reconstruction_grid
+from ttt_mc.training.builders import random_action_frames
 from ttt_mc.ttt import TTTHook
 
 GRID_ROWS = 4
@@ -29,11 +30,10 @@ GRID_ROWS = 4
 def wrist_frames(task: str, count: int, image_size: int, seed: int, num_envs: int = 16) -> torch.Tensor:
     """``count`` uint8 wrist frames (N, 3, H, W) from random-action rollouts of ``task``."""
     env = make_env(task, num_envs=num_envs, image_size=image_size, seed=seed)
-    with torch.no_grad():
-        rollout = env.rollout(-(-count // num_envs), break_when_any_done=False)
-    env.close()
-    # a stride across time so that frames of one env are not consecutive
-    return rollout["pixels"].transpose(0, 1).reshape(-1, 3, image_size, image_size)[:count]
+    try:
+        return random_action_frames(env, count)
+    finally:
+        env.close()
 
 
 @torch.no_grad()
