@@ -42,11 +42,11 @@ TOY = dataclasses.replace(
     add_props=_add_cube,
     reset_props=_reset_cube,
     reward_terms={"height": lambda sim, a: sim.body_pos("cube")[:, 2]},
+    reward_scales={"height": 1.0},
     success=lambda sim: sim.body_pos("cube")[:, 1] > 0.0,
     success_rule=SuccessRule.ANY,
     failure=lambda sim: sim.body_pos("cube")[:, 2] < 0.3,
     task_state=lambda sim: np.concatenate([sim.body_pos("cube"), sim.body_quat("cube")], axis=1),
-    task_state_dim=7,
 )
 
 

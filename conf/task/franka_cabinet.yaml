@@ -3,3 +3,11 @@ name: franka_cabinet
 iterations: 1000
 lr_state: 1.0e-3
 lr_pixels: 1.0e-3
+reward_scales:   # reward = sum(scale * term), terms named as in the spec; override any subset
+  handle_dist_reward: 0.06
+  around_handle_reward: 1.0
+  open_bonus_reward: 2.0
+  goal_dist_reward: 6.0
+  open_pose_reward: 3.0
+  goal_bonus_reward: 2.0
+  action_penalty: 0.01

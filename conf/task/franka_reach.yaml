@@ -3,3 +3,7 @@ name: franka_reach
 iterations: 500
 lr_state: 1.0e-3
 lr_pixels: 1.0e-3
+reward_scales:   # reward = sum(scale * term), terms named as in the spec; override any subset
+  dist_reward: 0.08
+  bonus_reward: 0.4
+  action_penalty: 0.01

@@ -3,3 +3,12 @@ name: kuka_cabinet
 iterations: 1000
 lr_state: 5.0e-4
 lr_pixels: 5.0e-4
+reward_scales:   # reward = sum(scale * term), terms named as in the spec; override any subset
+  finger_dist_reward: 0.04
+  thumb_dist_reward: 0.08
+  around_handle_reward: 0.0
+  open_bonus_reward: 2.0
+  goal_dist_reward: 6.0
+  open_pose_reward: 0.0
+  goal_bonus_reward: 2.0
+  action_penalty: 0.01

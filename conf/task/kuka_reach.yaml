@@ -3,3 +3,7 @@ name: kuka_reach
 iterations: 500
 lr_state: 5.0e-4
 lr_pixels: 1.5e-3
+reward_scales:   # reward = sum(scale * term), terms named as in the spec; override any subset
+  dist_reward: 0.08
+  bonus_reward: 0.4
+  action_penalty: 0.01

@@ -5,17 +5,19 @@
     td = env.rand_step(td)      # action (N,A) in [-1,1] -> reward, done/terminated/truncated, success
 
 Layout: ``assets/`` (MjSpec builders: robots, shared scene, props), ``tasks/`` (one file per task family, one
-``TaskSpec`` per robot), ``sim.py`` (``BatchSim`` on ``mujoco.batch.Batch``), ``render.py`` (in-process or
-worker-process rendering), ``pixmc_env.py`` (the TorchRL env), ``factory.py`` (``make_env``),
-``constants.py``.
+builder per family turning a per-robot parameter block into a ``TaskSpec``), ``sim.py`` (``BatchSim`` on
+``mujoco.batch.Batch``), ``render.py`` (in-process or worker-process rendering), ``pixmc_env.py`` (the TorchRL
+env), ``factory.py`` (``make_env``), ``gym.py`` (Gymnasium registration, on import), ``constants.py``.
 
 How to add a task (e.g. franka_pick in tasks/pick.py):
 1. Write props builders in ``assets/`` (``add_*(spec)``; give per-env randomised things a joint or a mocap
    body, since renderers only see qpos and mocap poses).
-2. In the family file define a ``TaskSpec`` (see tasks/base.py): ``add_robot`` (e.g. ``add_franka``),
-   ``add_props``, ``episode_length``, ``reset_props(sim, ids, rng)``, ``reward_terms`` named as in the spec
-   (summed), ``success`` (per-step condition), ``success_rule`` (HOLD or ANY), ``failure`` (extra
-   termination), ``task_state`` + ``task_state_dim`` (oracle features after the proprio prefix).
+2. In the family file write a builder ``<family>_task(robot)`` returning a ``TaskSpec`` (see tasks/base.py):
+   ``add_robot`` (e.g. ``add_franka``), ``add_props``, ``episode_length``, ``reset_props(sim, ids, rng)``,
+   ``reward_terms`` (unscaled, named as in the spec) and ``reward_scales`` (one number per term), ``success``
+   (per-step condition), ``success_rule`` (HOLD or ANY), ``failure`` (extra termination), ``task_state``
+   (oracle features after the proprio prefix; its width is read off the compiled scene). What differs between
+   robots goes into a frozen per-robot dataclass the builder takes (see ``reach.ReachRobot``).
 3. Export ``TASKS = {spec.name: spec, ...}`` from the family file and merge it in ``tasks/__init__.py``.
    Names are snake_case (robot_task): franka_reach, franka_cabinet, ..., kuka_move (also the Hydra names).
 A new robot builder returns a ``RobotDescription`` (robot.py) and reuses ``assets/spec_utils`` collision bits.

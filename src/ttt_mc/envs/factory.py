@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import torch
 
 from ttt_mc.envs.pixmc_env import PixMCEnv
@@ -19,11 +21,13 @@ def make_env(
     device: str | torch.device = "cpu",
     seed: int | None = None,
     num_workers: int = 1,
+    reward_scales: Mapping[str, float] | None = None,
     **options: object,
 ) -> PixMCEnv:
     """The PixMC task ``name`` (see ``TASK_NAMES``) as a batched TorchRL env with ``num_envs`` copies.
 
     ``num_workers > 1`` renders across that many processes (one core each); physics stays in this process.
+    ``reward_scales`` overrides any subset of the task's reward scales (``env.task.reward_scales`` lists them).
     ``options``: ``episode_length`` (int, default the spec's) or a task-specific option of that task.
     """
     if name not in TASKS:
@@ -41,6 +45,10 @@ def make_env(
         else:
             valid = sorted({*ENV_OPTIONS, *task.options})
             raise ValueError(f"unknown option {key!r} for task {name!r}; valid options: {valid}")
+    if reward_scales is not None:
+        if not isinstance(reward_scales, Mapping):
+            raise ValueError(f"reward_scales must be a mapping of term name to number, got {reward_scales!r}")
+        task = task.with_reward_scales(reward_scales)
     episode_length = env_options.get("episode_length")
     if episode_length is not None and (not isinstance(episode_length, int) or episode_length <= 0):
         raise ValueError(f"episode_length must be a positive int, got {episode_length!r}")

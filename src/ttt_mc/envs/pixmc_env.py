@@ -6,7 +6,9 @@ supplies props, reset ranges, reward terms, the success condition and the oracle
 
 Keys: ``pixels`` uint8 (N, 3, H, W) when pixels=True; ``proprio`` (N, P) and ``state`` (N, S) float32;
 ``success`` bool (N, 1) = the episode's success flag so far; ``action`` float32 (N, A) in [-1, 1];
-``reward`` (N, 1); ``done``/``terminated``/``truncated`` bool (N, 1), truncated = episode length reached.
+``reward`` (N, 1); ``("reward_terms", name)`` float32 (N, 1) for each of the task's reward terms, scaled (they
+sum to ``reward``; zeros after a reset); ``done``/``terminated``/``truncated`` bool (N, 1), truncated = episode
+length reached.
 Partial resets follow TorchRL's ``_reset`` mask, so collectors auto-reset finished envs.
 
 Departure from Isaac Gym: the first observation of an episode is the fresh reset observation (TorchRL
@@ -71,6 +73,7 @@ class PixMCEnv(EnvBase):
         self._success_count = np.zeros(num_envs, dtype=np.int64)
         self._renderer = self._make_renderer(num_workers) if pixels else None
         self._extra_renderers: dict[tuple[str, int], FrameRenderer] = {}
+        self.task_state_dim = task.task_state(self.sim).shape[1]  # derived from the compiled scene
         self._make_specs()
         self._rng = np.random.default_rng(seed)
 
@@ -83,8 +86,12 @@ class PixMCEnv(EnvBase):
         n, dof = self.num_envs, self.robot.num_dofs
         obs = {
             "proprio": Unbounded((n, 2 * dof), dtype=torch.float32, device=self.device),
-            "state": Unbounded((n, 2 * dof + self.task.task_state_dim), dtype=torch.float32, device=self.device),
+            "state": Unbounded((n, 2 * dof + self.task_state_dim), dtype=torch.float32, device=self.device),
             "success": Binary(n=1, shape=(n, 1), dtype=torch.bool, device=self.device),
+            "reward_terms": Composite(
+                {name: Unbounded((n, 1), dtype=torch.float32, device=self.device) for name in self.task.reward_terms},
+                shape=(n,),
+            ),
         }
         if self.from_pixels:
             s = self.image_size
@@ -120,7 +127,8 @@ class PixMCEnv(EnvBase):
         self._targets = np.clip(self._targets + self._speed * action, self.sim.lower, self.sim.upper)
         self.sim.step(self._targets)
         self._progress += 1
-        reward = self.task.reward(self.sim, action)
+        terms = self.task.scaled_reward_terms(self.sim, action)
+        reward = sum(terms.values())
         self._update_success(self.task.success(self.sim))
         terminated = self.sim.arm_contact() if C.ARM_CONTACT_TERMINATES else np.zeros(self.num_envs, bool)
         if self.task.failure is not None:
@@ -128,7 +136,7 @@ class PixMCEnv(EnvBase):
         truncated = self._progress >= self.episode_length
         if self._renderer is not None:
             self._renderer.render(self.sim.render_state(), np.arange(self.num_envs))
-        out = self._observation()
+        out = self._observation(terms)
         out.update(
             {
                 "reward": self._column(reward, torch.float32),
@@ -170,13 +178,24 @@ class PixMCEnv(EnvBase):
         q_scaled = 2.0 * (self.sim.q - lo) / (hi - lo) - 1.0
         return np.clip(np.concatenate([q_scaled, C.DOF_VELOCITY_SCALE * self.sim.qd], axis=1), -C.OBS_CLIP, C.OBS_CLIP)
 
-    def _observation(self) -> TensorDictBase:
+    def _observation(self, reward_terms: dict[str, np.ndarray] | None = None) -> TensorDictBase:
+        """The observation keys; ``reward_terms`` (scaled, (N,) each) or zeros (after a reset)."""
         proprio = self.proprio()
         state = np.clip(np.concatenate([proprio, self.task.task_state(self.sim)], axis=1), -C.OBS_CLIP, C.OBS_CLIP)
         obs = {
             "proprio": torch.as_tensor(proprio, dtype=torch.float32, device=self.device),
             "state": torch.as_tensor(state, dtype=torch.float32, device=self.device),
             "success": self._column(self.success, torch.bool),
+            "reward_terms": TensorDict(
+                {
+                    name: self._column(reward_terms[name], torch.float32)
+                    if reward_terms is not None
+                    else torch.zeros(self.num_envs, 1, device=self.device)
+                    for name in self.task.reward_terms
+                },
+                batch_size=self.batch_size,
+                device=self.device,
+            ),
         }
         if self._renderer is not None:
             # one copy: the shared buffer is reused by the next render, and CHW should be contiguous

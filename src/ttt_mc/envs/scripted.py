@@ -29,7 +29,7 @@ from torchrl.envs.utils import step_mdp
 
 from ttt_mc.envs import constants as C
 from ttt_mc.envs.robot import RobotDescription
-from ttt_mc.envs.tasks.pick import FRANKA_GOAL_HEIGHT as PICK_GOAL_HEIGHT
+from ttt_mc.envs.tasks.pick import GOAL_HEIGHT as PICK_GOAL_HEIGHT
 
 if TYPE_CHECKING:
     from ttt_mc.envs.pixmc_env import PixMCEnv

@@ -1,10 +1,11 @@
 """The data-like definition of one PixMC task for one robot (a ``TaskSpec``), shared by all task families.
 
-A task family file (reach.py, cabinet.py, ...) holds one ``TaskSpec`` per robot, written to read like the spec
-section it implements: scene props, reset ranges, named reward terms (summed), the per-step success condition
-and the success rule, extra termination, and the task part of the oracle state. The env (``pixmc_env.PixMCEnv``)
-does everything common: action integration, proprioception, the robot reset noise, arm-contact and timeout
-termination, the success counter, pixels.
+A task family file (reach.py, cabinet.py, ...) has one builder that turns a small per-robot parameter block
+(a frozen dataclass: robot builder, hand points, the constants that differ) into a ``TaskSpec``, written to read
+like the spec section it implements: scene props, reset ranges, named reward terms with their scales as numbers
+(reward = sum of scale * term), the per-step success condition and the success rule, extra termination, and the
+task part of the oracle state. The env (``pixmc_env.PixMCEnv``) does everything common: action integration,
+proprioception, the robot reset noise, arm-contact and timeout termination, the success counter, pixels.
 
 Task functions read and write the simulation through ``BatchSim`` (``site_pos``, ``body_pos``, ``joint_qpos``,
 ``mocap_pos``, ``set_joint_qpos``, ``set_mocap_pos``...), always for all N envs at once (numpy, float64).
@@ -12,6 +13,8 @@ Task functions read and write the simulation through ``BatchSim`` (``site_pos``,
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from enum import Enum
@@ -25,7 +28,7 @@ from ttt_mc.envs.robot import RobotDescription
 if TYPE_CHECKING:
     from ttt_mc.envs.sim import BatchSim
 
-RewardTerm = Callable[["BatchSim", np.ndarray], np.ndarray]  # (sim, clipped action (N, A)) -> (N,)
+RewardTerm = Callable[["BatchSim", np.ndarray], np.ndarray]  # (sim, clipped action (N, A)) -> (N,), unscaled
 Condition = Callable[["BatchSim"], np.ndarray]  # sim -> (N,) bool
 PropReset = Callable[["BatchSim", np.ndarray, np.random.Generator], None]  # (sim, env ids, rng)
 
@@ -46,17 +49,41 @@ class TaskSpec:
     add_props: Callable[[mujoco.MjSpec], None]
     episode_length: int
     reset_props: PropReset
-    reward_terms: Mapping[str, RewardTerm]
+    reward_terms: Mapping[str, RewardTerm]  # unscaled terms, named as in the spec, in the spec's order
+    reward_scales: Mapping[str, float]  # one number per term: reward = sum(scale * term)
     success: Condition
     task_state: Callable[[BatchSim], np.ndarray]  # (N, K): the oracle features after the proprio prefix
-    task_state_dim: int
     success_rule: SuccessRule = SuccessRule.HOLD
     failure: Condition | None = None  # task-specific termination (object drop); arm contact/timeout are common
     # Task-specific make_env options: name -> function returning the task with that option applied (variants).
     options: Mapping[str, Callable[[TaskSpec, object], TaskSpec]] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        if list(self.reward_scales) != list(self.reward_terms):
+            raise ValueError(
+                f"{self.name}: reward_scales {list(self.reward_scales)} must name the reward_terms "
+                f"{list(self.reward_terms)}, in order"
+            )
+
+    def scaled_reward_terms(self, sim: BatchSim, action: np.ndarray) -> dict[str, np.ndarray]:
+        """scale * term for every reward term, (N,) each; they sum to :meth:`reward`."""
+        return {name: self.reward_scales[name] * term(sim, action) for name, term in self.reward_terms.items()}
+
     def reward(self, sim: BatchSim, action: np.ndarray) -> np.ndarray:
-        return sum(term(sim, action) for term in self.reward_terms.values())
+        return sum(self.scaled_reward_terms(sim, action).values())
+
+    def with_reward_scales(self, overrides: Mapping[str, float]) -> TaskSpec:
+        """This task with some reward scales replaced (``make_env(..., reward_scales=...)``)."""
+        unknown = sorted(set(overrides) - set(self.reward_scales))
+        if unknown:
+            raise ValueError(
+                f"unknown reward term(s) {unknown} for task {self.name!r}; valid names: {list(self.reward_scales)}"
+            )
+        for name, value in overrides.items():
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+                raise ValueError(f"reward scale {name!r} must be a finite number, got {value!r}")
+        scales = {**self.reward_scales, **{name: float(value) for name, value in overrides.items()}}
+        return dataclasses.replace(self, reward_scales=scales)
 
 
 def uniform_around(
@@ -73,6 +100,20 @@ def grasp_midpoint(sim: BatchSim) -> np.ndarray:
     return 0.5 * (left + right)
 
 
-def action_penalty(scale: float) -> RewardTerm:
-    """-scale * sum(a^2) over all (clipped) action dims."""
-    return lambda sim, action: -scale * np.sum(action**2, axis=1)
+def action_penalty(sim: BatchSim, action: np.ndarray) -> np.ndarray:
+    """-sum(a^2) over all (clipped) action dims."""
+    return -np.sum(action**2, axis=1)
+
+
+def inverse_tip_dists(
+    sim: BatchSim, point: np.ndarray, tips: tuple[int, ...], eps: float, dist_min: float
+) -> np.ndarray:
+    """sum over fingertip sites ``tips`` of 1 / (eps + max(|point - tip|, dist_min)), (N,): PixMC's 'dist' terms."""
+    sites = sim.robot.fingertip_sites
+    return sum(1.0 / (eps + np.maximum(np.linalg.norm(point - sim.site_pos(sites[k]), axis=1), dist_min)) for k in tips)
+
+
+def fingertips(sim: BatchSim) -> list[np.ndarray]:
+    """Every fingertip grasp point of the robot (spec 1.7): left, right (Franka); index, middle, ring, thumb
+    (Kuka); (N, 3) each."""
+    return [sim.site_pos(site) for site in sim.robot.fingertip_sites]

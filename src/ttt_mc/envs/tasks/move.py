@@ -1,135 +1,85 @@
 """Move family (spec 2.4 FrankaMove, 2.8 KukaMove): carry the cube to a goal sphere.
 
-FrankaMove: FrankaPick's scene plus a (visual-only) goal sphere.
-  reset:    cube as FrankaPick;  goal = (0.5, 0, 0.7) + U(+-0.1, +-0.2, +-0.1)
-  reward:   FrankaPick's terms and constants, with og_d = |goal - cube| (3-D)
-  success:  og_d <= 0.04 at ANY single step (sticky until reset). This follows the code, where ``successes``
-            is set to 1 the first time and never binarised ("Goal reached TODO"); TASKS.md says 10 consecutive
-            steps like the other tasks.
-  failure:  cube dropped (z0 - cube_z > 0.04);   episode: 500 steps
-  oracle:   proprio(18) + left(3) + right(3) + cube(3) + goal(3) + cube - left(3) + cube - right(3)
-            + goal - cube(3) = 39
+One builder, ``move_task(robot)``, for both robots; a ``MoveRobot`` block holds what differs (its ``pick`` part
+is the robot's Pick block: cube, tip terms, thresholds, reward scales).
+Move: the robot's Pick scene plus a (visual-only) goal sphere.
+  reset:    cube as in Pick;  goal = (0.5, 0, 0.7) + U(+-0.1, +-0.2, +-0.1) (both robots)
+  reward:   the robot's Pick terms and constants, with og_d = |goal - cube| (3-D)
+  success:  Franka: og_d <= 0.04 at ANY single step (sticky until reset). This follows the code, where
+            ``successes`` is set to 1 the first time and never binarised ("Goal reached TODO"); TASKS.md says
+            10 consecutive steps like the other tasks.
+            Kuka: og_d <= 0.0675 held 10 consecutive steps (its bonus radius is 0.06: both as in the code)
+  failure:  cube dropped, as in Pick;   episode: 500 steps
+  oracle:   proprio + ["palm"(3), Kuka only: here the goal sphere] + each tip(3 each) + cube(3) + goal(3)
+            + cube - each tip(3 each) + goal - cube(3) = 18 + 21 = 39 (Franka), 46 + 36 = 82 (Kuka)
 
-Options (make_env): ``object`` and ``distractor``, as for FrankaPick (see tasks/pick.py).
+Options (make_env): ``object`` and ``distractor``, as for Pick (see tasks/pick.py).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import mujoco
 import numpy as np
 
-from ttt_mc.envs.assets.franka import add_franka
-from ttt_mc.envs.assets.kuka import add_kuka_self_colliding
 from ttt_mc.envs.assets.scene import add_goal
 from ttt_mc.envs.sim import BatchSim
+from ttt_mc.envs.tasks import pick
 from ttt_mc.envs.tasks.base import SuccessRule, TaskSpec, uniform_around
-from ttt_mc.envs.tasks.pick import (
-    FRANKA_DROP_THRESHOLD,
-    FRANKA_HEIGHT_BONUS_RADIUS,
-    FRANKA_SCENE,
-    KUKA_DROP_THRESHOLD,
-    KUKA_SCENE,
-    ObjectScene,
-    dropped,
-    fingertips,
-    franka_object_rewards,
-    kuka_object_rewards,
-    kuka_tips,
-    object_options,
-    object_pos,
-)
+from ttt_mc.envs.tasks.pick import ObjectScene, PickRobot, dropped, fingertip_state, object_options, object_pos
 
-FRANKA_GOAL_INIT = (0.5, 0.0, 0.7)
-FRANKA_GOAL_DELTA = (0.1, 0.2, 0.1)
-FRANKA_MOVE_SUCCESS_RADIUS = FRANKA_HEIGHT_BONUS_RADIUS  # 0.04, the same radius as the bonus
+GOAL_INIT = (0.5, 0.0, 0.7)  # spec: goal_pos_init (both robots)
+GOAL_DELTA = (0.1, 0.2, 0.1)  # spec: goal_pos_delta
 GOAL = "goal"
+
+
+@dataclass(frozen=True)
+class MoveRobot:
+    """What differs between FrankaMove and KukaMove."""
+
+    pick: PickRobot
+    success_radius: float
+    success_rule: SuccessRule
 
 
 def _goal_dist(sim: BatchSim) -> np.ndarray:
     return np.linalg.norm(sim.mocap_pos(GOAL) - object_pos(sim), axis=1)
 
 
-def _franka_move_state(sim: BatchSim) -> np.ndarray:
-    left, right = fingertips(sim)
-    obj, goal = object_pos(sim), sim.mocap_pos(GOAL)
-    return np.concatenate([left, right, obj, goal, obj - left, obj - right, goal - obj], axis=1)
-
-
-def franka_move(scene: ObjectScene = FRANKA_SCENE) -> TaskSpec:
-    """FrankaMove with the given object scene (the plain task by default)."""
+def move_task(robot: MoveRobot, scene: ObjectScene | None = None) -> TaskSpec:
+    """The Move task for ``robot`` with the given object scene (the plain one by default)."""
+    scene = scene or robot.pick.scene
 
     def add_props(spec: mujoco.MjSpec) -> None:
         scene.add_props(spec)
-        add_goal(spec, FRANKA_GOAL_INIT)
+        add_goal(spec, GOAL_INIT)
 
     def reset_props(sim: BatchSim, ids: np.ndarray, rng: np.random.Generator) -> None:
         scene.reset(sim, ids, rng)
-        sim.set_mocap_pos(GOAL, ids, uniform_around(rng, FRANKA_GOAL_INIT, FRANKA_GOAL_DELTA, len(ids)))
+        sim.set_mocap_pos(GOAL, ids, uniform_around(rng, GOAL_INIT, GOAL_DELTA, len(ids)))
+
+    def task_state(sim: BatchSim) -> np.ndarray:
+        obj, goal = object_pos(sim), sim.mocap_pos(GOAL)
+        return fingertip_state(sim, goal if robot.pick.palm_slot else None, [obj, goal], [goal - obj])
 
     return TaskSpec(
-        name="franka_move",
-        add_robot=add_franka,
+        name=f"{robot.pick.robot_name}_move",
+        add_robot=robot.pick.add_robot,
         add_props=add_props,
-        episode_length=500,
+        episode_length=pick.EPISODE_LENGTH,
         reset_props=reset_props,
-        reward_terms=franka_object_rewards(scene, _goal_dist),
-        success=lambda sim: _goal_dist(sim) <= FRANKA_MOVE_SUCCESS_RADIUS,
-        success_rule=SuccessRule.ANY,
-        task_state=_franka_move_state,
-        task_state_dim=21,
-        failure=dropped(scene, FRANKA_DROP_THRESHOLD),
-        options=object_options(franka_move, scene),
+        reward_terms=pick.object_rewards(robot.pick, scene, _goal_dist),
+        reward_scales=dict(robot.pick.reward_scales),
+        success=lambda sim: _goal_dist(sim) <= robot.success_radius,
+        success_rule=robot.success_rule,
+        task_state=task_state,
+        failure=dropped(scene, robot.pick.drop_threshold),
+        options=object_options(lambda s: move_task(robot, s), scene),
     )
 
 
-FRANKA_MOVE = franka_move()
-TASKS = {FRANKA_MOVE.name: FRANKA_MOVE}
-
-
-# --- KukaMove (spec 2.8) ------------------------------------------------------------------------------------
-# KukaMove: KukaPick's scene (6 cm cube, self-collision on) plus the goal sphere.
-#   reset:    cube as KukaPick;  goal = (0.5, 0, 0.7) + U(+-0.1, +-0.2, +-0.1)
-#   reward:   KukaPick's terms and constants, with og_d = |goal - cube| (3-D)
-#   success:  og_d <= 0.0675 held 10 consecutive steps (the bonus radius is 0.06: both as in the code)
-#   failure:  cube dropped (z0 - cube_z > 0.06);   episode: 500 steps
-#   oracle:   proprio(46) + "palm"(3) + the 4 tips(12) + cube(3) + goal(3) + cube - each tip(12)
-#             + goal - cube(3) = 82;  "palm" is PixMC's last rigid body, here the goal sphere (see pick.py)
-KUKA_GOAL_INIT = FRANKA_GOAL_INIT  # spec: the same goal_pos_init / goal_pos_delta as FrankaMove
-KUKA_GOAL_DELTA = FRANKA_GOAL_DELTA
-KUKA_MOVE_SUCCESS_RADIUS = 0.0675
-
-
-def _kuka_move_state(sim: BatchSim) -> np.ndarray:
-    tips, obj, goal = kuka_tips(sim), object_pos(sim), sim.mocap_pos(GOAL)
-    palm = goal  # PixMC's "palm" bug: the last rigid body, here the goal sphere
-    return np.concatenate([palm, *tips, obj, goal, *(obj - tip for tip in tips), goal - obj], axis=1)
-
-
-def kuka_move(scene: ObjectScene = KUKA_SCENE) -> TaskSpec:
-    """KukaMove with the given object scene (the plain task by default)."""
-
-    def add_props(spec: mujoco.MjSpec) -> None:
-        scene.add_props(spec)
-        add_goal(spec, KUKA_GOAL_INIT)
-
-    def reset_props(sim: BatchSim, ids: np.ndarray, rng: np.random.Generator) -> None:
-        scene.reset(sim, ids, rng)
-        sim.set_mocap_pos(GOAL, ids, uniform_around(rng, KUKA_GOAL_INIT, KUKA_GOAL_DELTA, len(ids)))
-
-    return TaskSpec(
-        name="kuka_move",
-        add_robot=add_kuka_self_colliding,
-        add_props=add_props,
-        episode_length=500,
-        reset_props=reset_props,
-        reward_terms=kuka_object_rewards(scene, _goal_dist),
-        success=lambda sim: _goal_dist(sim) <= KUKA_MOVE_SUCCESS_RADIUS,
-        task_state=_kuka_move_state,
-        task_state_dim=36,
-        failure=dropped(scene, KUKA_DROP_THRESHOLD),
-        options=object_options(kuka_move, scene),
-    )
-
-
-KUKA_MOVE = kuka_move()
-TASKS[KUKA_MOVE.name] = KUKA_MOVE
+FRANKA = MoveRobot(pick.FRANKA, success_radius=0.04, success_rule=SuccessRule.ANY)
+KUKA = MoveRobot(pick.KUKA, success_radius=0.0675, success_rule=SuccessRule.HOLD)
+FRANKA_MOVE, KUKA_MOVE = move_task(FRANKA), move_task(KUKA)
+TASKS = {task.name: task for task in (FRANKA_MOVE, KUKA_MOVE)}

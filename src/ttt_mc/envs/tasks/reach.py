@@ -1,13 +1,19 @@
-"""Reach family (spec 2.1 FrankaReach, 2.5 KukaReach; the KukaReach block is at the end).
+"""Reach family (spec 2.1 FrankaReach, 2.5 KukaReach): bring the hand point to a goal sphere.
 
-FrankaReach: reach a goal sphere with the grasp midpoint.
-  reset:    goal = (0.55, 0, 0.7) + U(+-0.2, +-0.3, +-0.2)
-  reward:   0.08 / (0.04 + d) + 0.4 * 0.5 * [d <= 0.04] - 0.01 * sum(a^2),   d = |goal - hand|
-  success:  d <= 0.04 held 10 consecutive steps;   episode: 200 steps
-  oracle:   proprio(18) + hand(3) + goal(3) + goal - hand(3) = 27
+One builder, ``reach_task(robot)``, for both robots; a ``ReachRobot`` block holds what differs.
+  reset:    goal = goal_init + U(+-0.2, +-0.3, +-0.2);  goal_init (0.55, 0, 0.7) Franka, (0.45, 0, 0.65) Kuka
+            (the Kuka sphere is first spawned at (0.55, 0, 0.7))
+  hand:     the grasp midpoint (Franka), the index fingertip point (Kuka)
+  reward:   dist_reward 0.08 * 1/(0.04 + d) + bonus_reward 0.4 * 0.5 [d <= 0.04] + action_penalty 0.01 * -sum(a^2),
+            d = |goal - hand|
+  success:  d <= 0.04 held 10 consecutive steps;   episode: 200 steps;   Kuka self-collision off (filter 1)
+  oracle:   proprio + hand(3) + goal(3) + goal - hand(3): 18 + 9 = 27 (Franka), 46 + 9 = 55 (Kuka)
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -15,104 +21,83 @@ import numpy as np
 from ttt_mc.envs.assets.franka import add_franka
 from ttt_mc.envs.assets.kuka import add_kuka
 from ttt_mc.envs.assets.scene import add_goal, add_table
+from ttt_mc.envs.robot import RobotDescription
 from ttt_mc.envs.sim import BatchSim
 from ttt_mc.envs.tasks.base import TaskSpec, action_penalty, grasp_midpoint, uniform_around
 
-FRANKA_GOAL_INIT = (0.55, 0.0, 0.7)
-FRANKA_GOAL_DELTA = (0.2, 0.3, 0.2)
-FRANKA_DIST_EPS = 0.04
-FRANKA_BONUS_RADIUS = 0.04
-FRANKA_BONUS = 0.4 * 0.5  # spec writes 'bonus_reward_scale 0.4 * 0.5'
-FRANKA_DIST_SCALE = 0.08
-FRANKA_ACTION_PENALTY = 0.01
+GOAL_DELTA = (0.2, 0.3, 0.2)  # spec: goal_pos_delta (both robots)
+DIST_EPS = 0.04
+BONUS_RADIUS = 0.04
+EPISODE_LENGTH = 200
+REWARD_SCALES = {"dist_reward": 0.08, "bonus_reward": 0.4, "action_penalty": 0.01}  # spec: both robots
 
 
-def _add_reach_props(spec: mujoco.MjSpec) -> None:
-    add_table(spec)
-    add_goal(spec, FRANKA_GOAL_INIT)
+def index_fingertip(sim: BatchSim) -> np.ndarray:
+    """The Kuka's index fingertip point (spec 1.7), (N, 3)."""
+    return sim.site_pos(sim.robot.fingertip_sites[0])
 
 
-def _reset_goal(sim: BatchSim, ids: np.ndarray, rng: np.random.Generator) -> None:
-    sim.set_mocap_pos("goal", ids, uniform_around(rng, FRANKA_GOAL_INIT, FRANKA_GOAL_DELTA, len(ids)))
+@dataclass(frozen=True)
+class ReachRobot:
+    """What differs between FrankaReach and KukaReach."""
+
+    name: str
+    add_robot: Callable[[mujoco.MjSpec], RobotDescription]
+    hand_point: Callable[[BatchSim], np.ndarray]  # the point that must reach the goal, (N, 3)
+    goal_spawn: tuple[float, float, float]  # where the sphere is created (seen before the first reset only)
+    goal_init: tuple[float, float, float]  # centre of the goal's reset range
+    reward_scales: Mapping[str, float]
 
 
-def _goal_dist(sim: BatchSim) -> np.ndarray:
-    return np.linalg.norm(sim.mocap_pos("goal") - grasp_midpoint(sim), axis=1)
+def reach_task(robot: ReachRobot) -> TaskSpec:
+    """The Reach task for ``robot``."""
+
+    def goal_dist(sim: BatchSim) -> np.ndarray:
+        return np.linalg.norm(sim.mocap_pos("goal") - robot.hand_point(sim), axis=1)
+
+    def add_props(spec: mujoco.MjSpec) -> None:
+        add_table(spec)
+        add_goal(spec, robot.goal_spawn)
+
+    def reset_goal(sim: BatchSim, ids: np.ndarray, rng: np.random.Generator) -> None:
+        sim.set_mocap_pos("goal", ids, uniform_around(rng, robot.goal_init, GOAL_DELTA, len(ids)))
+
+    def task_state(sim: BatchSim) -> np.ndarray:
+        hand, goal = robot.hand_point(sim), sim.mocap_pos("goal")
+        return np.concatenate([hand, goal, goal - hand], axis=1)
+
+    return TaskSpec(
+        name=robot.name,
+        add_robot=robot.add_robot,
+        add_props=add_props,
+        episode_length=EPISODE_LENGTH,
+        reset_props=reset_goal,
+        reward_terms={
+            "dist_reward": lambda sim, a: 1.0 / (DIST_EPS + goal_dist(sim)),
+            "bonus_reward": lambda sim, a: 0.5 * (goal_dist(sim) <= BONUS_RADIUS),
+            "action_penalty": action_penalty,
+        },
+        reward_scales=dict(robot.reward_scales),
+        success=lambda sim: goal_dist(sim) <= BONUS_RADIUS,
+        task_state=task_state,
+    )
 
 
-def _franka_reach_state(sim: BatchSim) -> np.ndarray:
-    hand, goal = grasp_midpoint(sim), sim.mocap_pos("goal")
-    return np.concatenate([hand, goal, goal - hand], axis=1)
-
-
-FRANKA_REACH = TaskSpec(
+FRANKA = ReachRobot(
     name="franka_reach",
     add_robot=add_franka,
-    add_props=_add_reach_props,
-    episode_length=200,
-    reset_props=_reset_goal,
-    reward_terms={
-        "dist_reward": lambda sim, a: FRANKA_DIST_SCALE / (FRANKA_DIST_EPS + _goal_dist(sim)),
-        "bonus_reward": lambda sim, a: FRANKA_BONUS * (_goal_dist(sim) <= FRANKA_BONUS_RADIUS),
-        "action_penalty": action_penalty(FRANKA_ACTION_PENALTY),
-    },
-    success=lambda sim: _goal_dist(sim) <= FRANKA_BONUS_RADIUS,
-    task_state=_franka_reach_state,
-    task_state_dim=9,
+    hand_point=grasp_midpoint,
+    goal_spawn=(0.55, 0.0, 0.7),
+    goal_init=(0.55, 0.0, 0.7),
+    reward_scales=REWARD_SCALES,
 )
-
-TASKS = {FRANKA_REACH.name: FRANKA_REACH}
-
-
-# --- KukaReach (spec 2.5) -----------------------------------------------------------------------------------
-# Reach the goal with the index fingertip point.
-#   reset:    goal = (0.45, 0, 0.65) + U(+-0.2, +-0.3, +-0.2)  (the sphere is first spawned at (0.55, 0, 0.7))
-#   reward:   0.08 / (0.04 + d) + 0.4 * 0.5 * [d <= 0.04] - 0.01 * sum(a^2) over 23 dims,  d = |goal - index|
-#   success:  d <= 0.04 held 10 consecutive steps;   episode: 200 steps;   self-collision off (filter 1)
-#   oracle:   proprio(46) + index(3) + goal(3) + goal - index(3) = 55
-KUKA_GOAL_SPAWN = (0.55, 0.0, 0.7)
-KUKA_GOAL_INIT = (0.45, 0.0, 0.65)
-KUKA_GOAL_DELTA = (0.2, 0.3, 0.2)
-KUKA_DIST_EPS = 0.04
-KUKA_BONUS_RADIUS = 0.04
-KUKA_BONUS = 0.4 * 0.5
-KUKA_DIST_SCALE = 0.08
-KUKA_ACTION_PENALTY = 0.01
-KUKA_INDEX_SITE = "index_tip"
-
-
-def _add_kuka_reach_props(spec: mujoco.MjSpec) -> None:
-    add_table(spec)
-    add_goal(spec, KUKA_GOAL_SPAWN)
-
-
-def _reset_kuka_goal(sim: BatchSim, ids: np.ndarray, rng: np.random.Generator) -> None:
-    sim.set_mocap_pos("goal", ids, uniform_around(rng, KUKA_GOAL_INIT, KUKA_GOAL_DELTA, len(ids)))
-
-
-def _kuka_goal_dist(sim: BatchSim) -> np.ndarray:
-    return np.linalg.norm(sim.mocap_pos("goal") - sim.site_pos(KUKA_INDEX_SITE), axis=1)
-
-
-def _kuka_reach_state(sim: BatchSim) -> np.ndarray:
-    index, goal = sim.site_pos(KUKA_INDEX_SITE), sim.mocap_pos("goal")
-    return np.concatenate([index, goal, goal - index], axis=1)
-
-
-KUKA_REACH = TaskSpec(
+KUKA = ReachRobot(
     name="kuka_reach",
     add_robot=add_kuka,
-    add_props=_add_kuka_reach_props,
-    episode_length=200,
-    reset_props=_reset_kuka_goal,
-    reward_terms={
-        "dist_reward": lambda sim, a: KUKA_DIST_SCALE / (KUKA_DIST_EPS + _kuka_goal_dist(sim)),
-        "bonus_reward": lambda sim, a: KUKA_BONUS * (_kuka_goal_dist(sim) <= KUKA_BONUS_RADIUS),
-        "action_penalty": action_penalty(KUKA_ACTION_PENALTY),
-    },
-    success=lambda sim: _kuka_goal_dist(sim) <= KUKA_BONUS_RADIUS,
-    task_state=_kuka_reach_state,
-    task_state_dim=9,
+    hand_point=index_fingertip,
+    goal_spawn=(0.55, 0.0, 0.7),
+    goal_init=(0.45, 0.0, 0.65),
+    reward_scales=REWARD_SCALES,
 )
-
-TASKS[KUKA_REACH.name] = KUKA_REACH
+FRANKA_REACH, KUKA_REACH = reach_task(FRANKA), reach_task(KUKA)
+TASKS = {task.name: task for task in (FRANKA_REACH, KUKA_REACH)}
