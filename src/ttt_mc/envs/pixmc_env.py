@@ -8,7 +8,9 @@ Keys: ``pixels`` uint8 (N, 3, H, W) when pixels=True; ``proprio`` (N, P) and ``s
 ``success`` bool (N, 1) = the episode's success flag so far; ``action`` float32 (N, A) in [-1, 1];
 ``reward`` (N, 1); ``("reward_terms", name)`` float32 (N, 1) for each of the task's reward terms, scaled (they
 sum to ``reward``; zeros after a reset); ``done``/``terminated``/``truncated`` bool (N, 1), truncated = episode
-length reached.
+length reached; ``unstable`` bool (N, 1): the simulation of that env became unstable during this step (MuJoCo's
+bad qpos/qvel/qacc warning, or a non-finite state), so its episode was ended (truncated, reward 0) and a new one
+started in the same step, leaving the other envs untouched. A NaN or infinite action raises ``ValueError``.
 Partial resets follow TorchRL's ``_reset`` mask, so collectors auto-reset finished envs.
 
 Departure from Isaac Gym: the first observation of an episode is the fresh reset observation (TorchRL
@@ -29,13 +31,14 @@ from ttt_mc.envs.assets.scene import add_overview_camera, compile_scene, new_sce
 from ttt_mc.envs.assets.spec_utils import add_contact_sensor
 from ttt_mc.envs.render import FrameRenderer, LocalRenderer, RenderPool
 from ttt_mc.envs.robot import RobotDescription
-from ttt_mc.envs.sim import ARM_CONTACT_SENSOR_PREFIX, BatchSim
+from ttt_mc.envs.sim import ARM_CONTACT_SENSOR_PREFIX, STABLE_FLAG, BatchSim
 from ttt_mc.envs.tasks.base import SuccessRule, TaskSpec
 
 
 def build_model(task: TaskSpec) -> tuple[mujoco.MjModel, RobotDescription]:
     """Compile the task's scene: shared world + robot + task props + arm-contact sensors."""
     spec = new_scene(task.name)
+    spec.nuserdata = STABLE_FLAG + 1  # BatchSim keeps a flag there that MuJoCo's emergency reset clears
     robot = task.add_robot(spec)
     task.add_props(spec)
     add_overview_camera(spec)
@@ -88,6 +91,7 @@ class PixMCEnv(EnvBase):
             "proprio": Unbounded((n, 2 * dof), dtype=torch.float32, device=self.device),
             "state": Unbounded((n, 2 * dof + self.task_state_dim), dtype=torch.float32, device=self.device),
             "success": Binary(n=1, shape=(n, 1), dtype=torch.bool, device=self.device),
+            "unstable": Binary(n=1, shape=(n, 1), dtype=torch.bool, device=self.device),
             "reward_terms": Composite(
                 {name: Unbounded((n, 1), dtype=torch.float32, device=self.device) for name in self.task.reward_terms},
                 shape=(n,),
@@ -113,30 +117,33 @@ class PixMCEnv(EnvBase):
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         ids = self._reset_ids(tensordict)
-        self._reset_robot(ids)
-        self.task.reset_props(self.sim, ids, self._rng)
-        self.sim.forward(ids)
-        self._progress[ids] = 0
-        self._success_count[ids] = 0
+        self._reset_envs(ids)
         if self._renderer is not None:
             self._renderer.render(self.sim.render_state(), ids)
         return self._observation()
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = np.clip(tensordict["action"].detach().cpu().numpy().astype(np.float64), -C.ACTION_CLIP, C.ACTION_CLIP)
+        action = self._checked_action(tensordict["action"])
         self._targets = np.clip(self._targets + self._speed * action, self.sim.lower, self.sim.upper)
         self.sim.step(self._targets)
         self._progress += 1
+        unstable = self.sim.unstable_envs()
         terms = self.task.scaled_reward_terms(self.sim, action)
+        if unstable.any():  # their state is MuJoCo's emergency reset, not the task's: no reward from it
+            terms = {name: np.where(unstable, 0.0, term) for name, term in terms.items()}
         reward = sum(terms.values())
-        self._update_success(self.task.success(self.sim))
+        self._update_success(self.task.success(self.sim) & ~unstable)
         terminated = self.sim.arm_contact() if C.ARM_CONTACT_TERMINATES else np.zeros(self.num_envs, bool)
         if self.task.failure is not None:
             terminated = terminated | self.task.failure(self.sim)
-        truncated = self._progress >= self.episode_length
+        terminated &= ~unstable
+        truncated = (self._progress >= self.episode_length) | unstable
+        success = self.success
+        if unstable.any():  # end those episodes (truncated) and start new ones now, so no bad state is seen
+            self._reset_envs(np.flatnonzero(unstable))
         if self._renderer is not None:
             self._renderer.render(self.sim.render_state(), np.arange(self.num_envs))
-        out = self._observation(terms)
+        out = self._observation(terms, success, unstable)
         out.update(
             {
                 "reward": self._column(reward, torch.float32),
@@ -152,6 +159,23 @@ class PixMCEnv(EnvBase):
         if tensordict is not None and "_reset" in tensordict:
             return np.flatnonzero(tensordict["_reset"].reshape(self.num_envs).cpu().numpy())
         return np.arange(self.num_envs)
+
+    def _checked_action(self, action: torch.Tensor) -> np.ndarray:
+        """The action as float64 numpy, clipped to the action range; NaN or infinite entries are an error."""
+        values = action.detach().cpu().numpy().astype(np.float64)
+        bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
+        if bad.size:
+            shown = {int(row): values[row].tolist() for row in bad[:3]}
+            raise ValueError(f"action has NaN or infinite entries in env row(s) {bad.tolist()}: {shown}")
+        return np.clip(values, -C.ACTION_CLIP, C.ACTION_CLIP)
+
+    def _reset_envs(self, ids: np.ndarray) -> None:
+        """Start a new episode in envs ``ids``: robot reset noise, the task's prop reset, counters to zero."""
+        self._reset_robot(ids)
+        self.task.reset_props(self.sim, ids, self._rng)
+        self.sim.forward(ids)
+        self._progress[ids] = 0
+        self._success_count[ids] = 0
 
     def _reset_robot(self, ids: np.ndarray) -> None:
         """Spec 1.5: q = clamp(default + U(-0.125, 0.125), lower, upper) per joint; at rest; target = q."""
@@ -178,14 +202,21 @@ class PixMCEnv(EnvBase):
         q_scaled = 2.0 * (self.sim.q - lo) / (hi - lo) - 1.0
         return np.clip(np.concatenate([q_scaled, C.DOF_VELOCITY_SCALE * self.sim.qd], axis=1), -C.OBS_CLIP, C.OBS_CLIP)
 
-    def _observation(self, reward_terms: dict[str, np.ndarray] | None = None) -> TensorDictBase:
-        """The observation keys; ``reward_terms`` (scaled, (N,) each) or zeros (after a reset)."""
+    def _observation(
+        self,
+        reward_terms: dict[str, np.ndarray] | None = None,
+        success: np.ndarray | None = None,
+        unstable: np.ndarray | None = None,
+    ) -> TensorDictBase:
+        """The observation keys. After a step: the scaled ``reward_terms`` ((N,) each), the episodes' ``success``
+        flags and which envs were ``unstable``; after a reset (None): zeros, the counters' flags, False."""
         proprio = self.proprio()
         state = np.clip(np.concatenate([proprio, self.task.task_state(self.sim)], axis=1), -C.OBS_CLIP, C.OBS_CLIP)
         obs = {
             "proprio": torch.as_tensor(proprio, dtype=torch.float32, device=self.device),
             "state": torch.as_tensor(state, dtype=torch.float32, device=self.device),
-            "success": self._column(self.success, torch.bool),
+            "success": self._column(self.success if success is None else success, torch.bool),
+            "unstable": self._column(np.zeros(self.num_envs, bool) if unstable is None else unstable, torch.bool),
             "reward_terms": TensorDict(
                 {
                     name: self._column(reward_terms[name], torch.float32)

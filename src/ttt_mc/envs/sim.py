@@ -18,6 +18,9 @@ from ttt_mc.envs import constants as C
 from ttt_mc.envs.robot import RobotDescription
 
 ARM_CONTACT_SENSOR_PREFIX = "arm_contact_"
+# userdata slot holding 1 in every healthy sim: MuJoCo's own reset after a bad qpos/qvel/qacc warning
+# (mj_resetData inside mj_step) zeroes it, which is how BatchSim sees that an env went unstable.
+STABLE_FLAG = 0
 
 
 class BatchSim:
@@ -38,6 +41,10 @@ class BatchSim:
         self._xmat = self.batch.bind("xmat")
         self._xquat = self.batch.bind("xquat")
         self._sensordata = self.batch.bind("sensordata")
+        if model.nuserdata <= STABLE_FLAG:
+            raise ValueError(f"the model needs nuserdata > {STABLE_FLAG} (the stability flag), got {model.nuserdata}")
+        self._userdata = self.batch.bind("userdata")
+        self._userdata[:, STABLE_FLAG] = 1.0
         self._q_adr = np.array([model.joint(j).qposadr[0] for j in robot.joint_names])
         self._dof_adr = np.array([model.joint(j).dofadr[0] for j in robot.joint_names])
         self._act_ids = np.array([model.actuator(a).id for a in robot.actuator_names])
@@ -115,6 +122,14 @@ class BatchSim:
         """Hold drive targets (N, D) for one control step (SUBSTEPS physics steps); kinematics end current."""
         self._ctrl[:, self._act_ids] = targets
         self.batch.step(nstep=C.SUBSTEPS, stage=mujoco.mjtStage.mjSTAGE_VEL)
+
+    def unstable_envs(self) -> np.ndarray:
+        """(N,) bool: envs that MuJoCo reset to the model defaults since the last call (its bad qpos/qvel/qacc
+        warning) or whose qpos/qvel are not finite. Re-arms the flag; the env must reset those envs."""
+        flag = self._userdata[:, STABLE_FLAG]
+        unstable = (flag != 1.0) | ~np.isfinite(self._qpos).all(axis=1) | ~np.isfinite(self._qvel).all(axis=1)
+        flag[:] = 1.0
+        return unstable
 
     def forward(self, ids: np.ndarray) -> None:
         """Recompute derived quantities of envs ``ids`` after their state was written (resets)."""
