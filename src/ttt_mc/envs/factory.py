@@ -12,6 +12,11 @@ from ttt_mc.envs.tasks import TASKS
 ENV_OPTIONS = ("episode_length",)  # options handled by the env itself; tasks add their own (TaskSpec.options)
 
 
+def option_names(name: str) -> list[str]:
+    """The ``**options`` that ``make_env`` accepts for task ``name``."""
+    return sorted({*ENV_OPTIONS, *TASKS[name].options})
+
+
 def make_env(
     name: str,
     num_envs: int = 1,
@@ -43,8 +48,7 @@ def make_env(
         elif key in ENV_OPTIONS:
             env_options[key] = value
         else:
-            valid = sorted({*ENV_OPTIONS, *task.options})
-            raise ValueError(f"unknown option {key!r} for task {name!r}; valid options: {valid}")
+            raise ValueError(f"unknown option {key!r} for task {name!r}; valid options: {option_names(name)}")
     if reward_scales is not None:
         if not isinstance(reward_scales, Mapping):
             raise ValueError(f"reward_scales must be a mapping of term name to number, got {reward_scales!r}")
