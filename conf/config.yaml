@@ -12,7 +12,7 @@ resume: null          # path of a run folder (or its checkpoint.pt) to continue
 progress: true        # tqdm progress bar
 autocast: true        # bf16 autocast for the encoder where the hardware multiplies bf16 fast
 
-ppo:                  # PixMC / MVP defaults (spec section 3)
+ppo:                  # PixMC / MVP defaults (docs/pixmc_spec.md §3)
   clip_epsilon: 0.1
   gamma: 0.99
   gae_lambda: 0.95

@@ -48,7 +48,7 @@ def test_zero_pose_hand_position(franka):
     model, robot, _ = franka
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    # spec section 8: q = 0 puts the hand at (0.088, 0, 0.926) in the base frame (at x = 1, turned 180 deg)
+    # docs/pixmc_spec.md §8: q = 0 puts the hand at (0.088, 0, 0.926) in the base frame (at x = 1, turned 180 deg)
     np.testing.assert_allclose(data.body("panda_hand").xpos, (1 - 0.088, 0.0, 0.926), atol=1e-6)
 
 
@@ -75,7 +75,7 @@ def test_wrist_camera_sees_fingers_and_hand_band(franka):
     assert (body_of[-4:] == hand).mean() > 0.95  # the full-width light band (reference rows 216-223)
     pad_geoms = [g for g in range(model.ngeom) if model.geom_rgba[g][0] < 0.1 and model.geom_bodyid[g] != 0]
     pad_rows = np.flatnonzero(np.isin(seg, pad_geoms).any(axis=1))
-    # reference pads span rows 154-196 (franka_camera.md section 2)
+    # reference pads span rows 154-196 (the reference wrist frames, docs/pixmc_spec.md §1.6)
     assert abs(pad_rows.min() - 154) <= 3 and abs(pad_rows.max() - 196) <= 3
 
 

@@ -82,7 +82,7 @@ def test_drive_gains_and_efforts(built):
 
 
 def test_forward_kinematics_matches_spec_checkpoints(built):
-    """Spec section 8 (scaled FK of the URDF, thumb_joint_0 clamped to 0.279)."""
+    """docs/pixmc_spec.md §8 (scaled FK of the URDF, thumb_joint_0 clamped to 0.279)."""
     model, robot = built
     data = _at_pose(model, robot, _default_q(robot))
     np.testing.assert_allclose(data.body("allegro_mount").xpos, [0.800, 0.0, 0.931], atol=2e-3)
@@ -156,7 +156,8 @@ def test_fingertip_sites_sit_at_spec_offsets(built):
     for site, finger in zip(robot.fingertip_sites, kuka.FINGERS, strict=True):
         s = model.site(site)
         assert model.body(s.bodyid[0]).name == f"{finger}_link_3"
-        expected = (0.06 if finger == "thumb" else 0.045, 0.01, 0.0)  # world units, not scaled (spec 1.7)
+        # world units, not scaled (docs/pixmc_spec.md §1.7)
+        expected = (0.06 if finger == "thumb" else 0.045, 0.01, 0.0)
         np.testing.assert_allclose(s.pos, expected)
 
 

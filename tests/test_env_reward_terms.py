@@ -83,7 +83,7 @@ def test_task_config_carries_the_spec_reward_scales(name):
 
 def test_task_state_dim_is_derived_from_the_layout():
     dims = {name: PixMCEnv(task, 1, pixels=False).observation_spec["state"].shape[-1] for name, task in TASKS.items()}
-    assert dims == {  # the spec's oracle sizes (section 0 of the spec's summary table)
+    assert dims == {  # the spec's oracle sizes (docs/pixmc_spec.md §0)
         "franka_reach": 27,
         "franka_cabinet": 34,
         "franka_pick": 34,

@@ -1,6 +1,6 @@
 """Every number the PixMC port uses, in one place.
 
-Values marked "spec" come from /work/shared/reference/pixmc_tasks.md (the MVP code); values marked "ours" are
+Values marked "spec" come from docs/pixmc_spec.md (the MVP code's task facts); values marked "ours" are
 choices of this port (the spec leaves them to Isaac Gym defaults, or the spec value is unstable in MuJoCo).
 """
 
@@ -11,17 +11,17 @@ CONTROL_DT = 1.0 / 60.0  # spec: env step and the dt used in the action integrat
 SUBSTEPS = 4  # ours: a single 1/60 s MuJoCo step is unstable; 4 substeps of 1/240 s settle
 PHYSICS_DT = CONTROL_DT / SUBSTEPS
 
-# --- action / observation scaling (spec 1.3, 1.6) -----------------------------------------------------------
+# --- action / observation scaling (docs/pixmc_spec.md §1.3, §1.6) -----------------------------------------------------
 ACTION_CLIP = 1.0
 ACTION_SCALE = 7.5
 DOF_VELOCITY_SCALE = 0.1
 OBS_CLIP = 5.0
-RESET_NOISE = 0.125  # spec 1.5: q = clamp(q_default + U(-0.125, 0.125), lower, upper)
+RESET_NOISE = 0.125  # docs/pixmc_spec.md §1.5: q = clamp(q_default + U(-0.125, 0.125), lower, upper)
 
-# --- success bookkeeping (spec 1.9) -------------------------------------------------------------------------
+# --- success bookkeeping (docs/pixmc_spec.md §1.9) --------------------------------------------------------------------
 SUCCESS_HOLD_STEPS = 10
 
-# --- Franka drive (spec 1.3 table; finger gains are ours) ---------------------------------------------------
+# --- Franka drive (docs/pixmc_spec.md §1.3 table; finger gains are ours) ----------------------------------------------
 FRANKA_ARM_KP = 400.0  # spec
 FRANKA_ARM_KD = 80.0  # spec
 FRANKA_ARM_EFFORT = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)  # spec (URDF)
@@ -37,7 +37,7 @@ FRANKA_ARM_ARMATURE = 0.01  # ours (small, keeps the PD well conditioned)
 # --- contact and friction (ours: Isaac Gym defaults are unknown) --------------------------------------------
 FRICTION = (1.0, 0.005, 0.0001)  # MuJoCo default sliding/torsional/rolling
 PAD_FRICTION = (1.5, 0.01, 0.0001)  # rubber finger pads grip a little better
-ARM_CONTACT_TERMINATES = True  # spec 1.8 (any arm-link contact here; the spec uses net force > 1 N)
+ARM_CONTACT_TERMINATES = True  # docs/pixmc_spec.md §1.8 (any arm-link contact here; the spec uses net force > 1 N)
 OBJECT_DENSITY = 1000.0  # kg/m^3: Isaac Gym's AssetOptions default density -> 4.5 cm cube = 0.091 kg
 OBJECT_FRICTION = FRICTION  # sliding (Isaac Gym default 1.0), torsional, rolling
 OBJECT_CONDIM = 4  # torsional friction, so a cube pinched by two fingertips does not spin freely
@@ -46,17 +46,17 @@ OBJECT_CONDIM = 4  # torsional friction, so a cube pinched by two fingertips doe
 GRASP_IMPRATIO = 10.0
 DRAWER_DENSITY = 500.0  # wood-like; the drawer slides horizontally, so only its inertia matters
 
-# --- Kuka drive (spec 1.3 table; armatures are ours) ----------------------------------------------------------
+# --- Kuka drive (docs/pixmc_spec.md §1.3 table; armatures are ours) ---------------------------------------------------
 KUKA_ARM_ARMATURE = 0.05  # kg m^2; below ~0.01 the 40 Nm wrist drives chatter at their clamp
 KUKA_HAND_ARMATURE = 0.003  # kg m^2; trades chatter at the 0.7 Nm clamp against tracking lag
 
-# --- rendering (franka_camera.md) ---------------------------------------------------------------------------
+# --- rendering (docs/pixmc_spec.md §1.6) ---------------------------------------------------------------------------
 FRANKA_CAMERA_FOVY = 104.95  # square pixels, the 224x224 centre crop of a 298x224 hfov-120 sensor
 CAMERA_ZNEAR_M = 0.005  # absolute near plane; must be < 1.5 cm so the hand housing shows in the wrist view
 CAMERA_ZFAR_M = 20.0
 OFFSCREEN_MAX_PX = 512  # offscreen buffer size (largest render, including overview cameras)
 
-# --- world layout (spec 1.2) --------------------------------------------------------------------------------
+# --- world layout (docs/pixmc_spec.md §1.2) ---------------------------------------------------------------------------
 ROBOT_BASE_POS = (1.0, 0.0, 0.0)
 ROBOT_BASE_QUAT = (0.0, 0.0, 0.0, 1.0)  # 180 deg about z (w, x, y, z)
 TABLE_SIZE = (0.6, 1.0, 0.4)

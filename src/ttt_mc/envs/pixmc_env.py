@@ -1,6 +1,6 @@
 """``PixMCEnv``: a batched TorchRL env (batch_size [N]) running one ``TaskSpec`` on ``mujoco.batch.Batch``.
 
-Common PixMC mechanics live here (spec section 1): delta joint targets integrated from the previous target,
+Common PixMC mechanics live here (docs/pixmc_spec.md §1): delta joint targets integrated from the previous target,
 proprioception, the robot reset noise, arm-contact / timeout termination, the success counter; the task
 supplies props, reset ranges, reward terms, the success condition and the oracle features.
 
@@ -178,14 +178,16 @@ class PixMCEnv(EnvBase):
         self._success_count[ids] = 0
 
     def _reset_robot(self, ids: np.ndarray) -> None:
-        """Spec 1.5: q = clamp(default + U(-0.125, 0.125), lower, upper) per joint; at rest; target = q."""
+        """q = clamp(default + U(-0.125, 0.125), lower, upper) per joint; at rest; target = q (docs/pixmc_spec.md
+        §1.5)."""
         noise = self._rng.uniform(-C.RESET_NOISE, C.RESET_NOISE, size=(len(ids), self.robot.num_dofs))
         q = np.clip(np.asarray(self.robot.default_qpos) + noise, self.sim.lower, self.sim.upper)
         self.sim.set_robot_state(ids, q)
         self._targets[ids] = q
 
     def _update_success(self, condition: np.ndarray) -> None:
-        """Spec 1.9: count consecutive steps; once the count reaches the hold length it stays (sticky)."""
+        """Count consecutive steps; once the count reaches the hold length it stays, sticky (docs/pixmc_spec.md
+        §1.9)."""
         count = self._success_count
         if self.task.success_rule is SuccessRule.ANY:
             self._success_count = np.maximum(count, condition.astype(np.int64) * C.SUCCESS_HOLD_STEPS)
@@ -197,7 +199,7 @@ class PixMCEnv(EnvBase):
         return self._success_count >= C.SUCCESS_HOLD_STEPS
 
     def proprio(self) -> np.ndarray:
-        """[2 (q - lower) / (upper - lower) - 1, 0.1 qdot], clipped to +-5 (spec 1.6)."""
+        """[2 (q - lower) / (upper - lower) - 1, 0.1 qdot], clipped to +-5 (docs/pixmc_spec.md §1.6)."""
         lo, hi = self.sim.lower, self.sim.upper
         q_scaled = 2.0 * (self.sim.q - lo) / (hi - lo) - 1.0
         return np.clip(np.concatenate([q_scaled, C.DOF_VELOCITY_SCALE * self.sim.qd], axis=1), -C.OBS_CLIP, C.OBS_CLIP)

@@ -88,7 +88,7 @@ def closest_frame(current: np.ndarray, approach: Sequence[float], closings: Sequ
 
 
 def unscale_q(q_scaled: np.ndarray, robot: RobotDescription) -> np.ndarray:
-    """Invert the proprio scaling ``2 (q - lower) / (upper - lower) - 1`` (spec 1.6)."""
+    """Invert the proprio scaling ``2 (q - lower) / (upper - lower) - 1`` (docs/pixmc_spec.md §1.6)."""
     lower, upper = np.asarray(robot.lower), np.asarray(robot.upper)
     return lower + (np.asarray(q_scaled, float) + 1.0) * (upper - lower) / 2.0
 

@@ -3,7 +3,7 @@
 One iteration: collect ``num_envs x horizon`` steps with TorchRL's ``Collector`` (the ViT runs once per step and
 its CLS feature is cached in the batch) -> GAE once -> ``epochs x minibatches`` ClipPPOLoss steps with PixMC's
 cosine learning rate -> the TTT hook (every K iterations, encoder-only masked reconstruction on the pixels of
-the replay buffer) -> metrics, checkpoint. The defaults are PixMC's (spec section 3); see ``conf/config.yaml``.
+the replay buffer) -> metrics, checkpoint. The defaults are PixMC's (docs/pixmc_spec.md §3); see ``conf/config.yaml``.
 """
 
 from __future__ import annotations

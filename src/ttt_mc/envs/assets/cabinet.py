@@ -1,4 +1,4 @@
-"""A box-primitive cabinet modelled on the IKEA "Sektion" of PixMC's cabinet tasks (spec §2.2).
+"""A box-primitive cabinet modelled on the IKEA "Sektion" of PixMC's cabinet tasks (docs/pixmc_spec.md §2.2).
 
 Only the top drawer moves. The doors and the bottom drawer are fixed geometry (a solid front block with
 drawn-on fronts), because no PixMC task uses them. The collision shapes are the same boxes that are drawn;
@@ -23,7 +23,7 @@ import numpy as np
 from ttt_mc.envs import constants as C
 from ttt_mc.envs.assets.spec_utils import ENV_CONAFFINITY, ENV_CONTYPE
 
-# --- geometry, all in the cabinet frame unless noted (spec §2.2, from the Sektion mesh bounding boxes) ---
+# --- geometry, in the cabinet frame unless noted (docs/pixmc_spec.md §2.2, from the Sektion mesh bounding boxes) ---
 CABINET_POS = (0.05, 0.0, 0.45)  # nominal world position of the cabinet origin
 BODY_X = (-0.305, 0.325)  # carcass extent; the front face is at x = 0.325 (world x ~ 0.375)
 BODY_HALF_Y = 0.381
@@ -46,7 +46,7 @@ HANDLE_X = (0.273, 0.311)  # drawer_handle.obj extent, drawer frame
 HANDLE_HALF_Y = 0.084
 HANDLE_Z = (0.0, 0.021)
 HANDLE_BAR_DEPTH = 0.014  # the bar the fingers close on; the rest of the x extent is two standoffs [chosen]
-HANDLE_GRASP_OFFSET = (0.305, 0.0, 0.01)  # grasp point in the drawer frame (spec §1.7)
+HANDLE_GRASP_OFFSET = (0.305, 0.0, 0.01)  # grasp point in the drawer frame (docs/pixmc_spec.md §1.7)
 
 NUM_PROPS = 4
 PROP_EDGE = 0.08

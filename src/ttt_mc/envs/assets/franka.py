@@ -1,7 +1,7 @@
 """Franka Emika Panda + two-finger hand, written for this project from public kinematic data.
 
 Kinematics (joint origins, axes, limits) follow the franka_description URDF that PixMC loads, so link frames,
-grasp points and the wrist camera sit where the spec puts them (FK checkpoints in pixmc_tasks.md section 8).
+grasp points and the wrist camera sit where the spec puts them (FK checkpoints in docs/pixmc_spec.md §8).
 Geometry is ours and approximate: a few capsules/boxes per link (low triangle count, fast to render on CPU),
 sized to look like the real arm. Link masses are approximate franka_ros values; inertias come from the geoms.
 No mesh or model file of a third party is used.
@@ -49,7 +49,7 @@ ARM_JOINT_ORIGINS = (
 FLANGE_Z = 0.107  # panda_link8 / panda_hand offset along link7 z
 HAND_YAW = -math.pi / 4
 FINGER_Z = 0.0584  # finger joint origins in the hand frame
-GRASP_OFFSET = (0.0, 0.0, 0.045)  # spec 1.7, in each finger frame
+GRASP_OFFSET = (0.0, 0.0, 0.045)  # docs/pixmc_spec.md §1.7, in each finger frame
 
 LINK_MASSES = (3.06, 2.74, 2.74, 2.38, 2.38, 2.74, 1.55, 0.54)  # approximate (franka_ros inertials)
 HAND_MASS, FINGER_MASS = 0.73, 0.015
@@ -68,7 +68,8 @@ LINK_CAPSULES: tuple[tuple[tuple[tuple[float, ...], float], ...], ...] = (
 LINK0_FOOT = ((-0.05, 0.0, 0.03), (0.11, 0.09, 0.03))  # box pos, half-sizes
 
 # Hand and fingers (frames as in the URDF). Sizes are ours; the housing top edge (x = 0.02, z = 0.0615) is
-# what the wrist camera sees as the light band at the bottom of the image (franka_camera.md section 2).
+# what the wrist camera sees as the light band at the bottom of the image (reference frames: docs/pixmc_spec.md
+# §1.6).
 HAND_BOX = ((0.0, 0.0, 0.031), (0.02, 0.1, 0.0305))
 HAND_MOUNT = ((0.0, 0.0, 0.005), (0.04, 0.005))  # cylinder pos, (radius, half-length)
 FINGER_BOX = ((0.0, 0.014, 0.0265), (0.0105, 0.01, 0.0265))
@@ -192,7 +193,8 @@ def _add_hand(spec: mujoco.MjSpec, link7: mujoco.MjsBody, cls: dict[str, mujoco.
 
 
 def _add_actuators(spec: mujoco.MjSpec, cls: dict[str, mujoco.MjsDefault], joints: tuple[str, ...]) -> None:
-    """Joint position drives: force = kp (target - q) - kd qdot, clamped to the effort limit (spec 1.3)."""
+    """Joint position drives: force = kp (target - q) - kd qdot, clamped to the effort limit
+    (docs/pixmc_spec.md §1.3)."""
     gains = [(C.FRANKA_ARM_KP, C.FRANKA_ARM_KD, e) for e in C.FRANKA_ARM_EFFORT]
     gains += [(C.FRANKA_FINGER_KP, C.FRANKA_FINGER_KD, C.FRANKA_FINGER_EFFORT)] * 2
     lower, upper = (*ARM_LOWER, *FINGER_RANGE[:1] * 2), (*ARM_UPPER, *FINGER_RANGE[1:] * 2)

@@ -3,14 +3,15 @@
 Kinematics (joint origins, axes), limits, link masses and centres of mass follow the public numbers of
 PixMC's ``kuka_allegro.urdf``; body and joint names keep the URDF names, so code reads like the spec. Geometry
 is ours: a capsule, cylinder or box per link (no meshes), sized like the real arm and hand, so contact shapes
-and the wrist-camera picture are approximate. FK matches the spec's section 8 checkpoints (mount, index and
-thumb points to 1 mm); the three fingertips land on the reference wrist images' tips to 0.5 px horizontally.
+and the wrist-camera picture are approximate. FK matches the checkpoints of docs/pixmc_spec.md §8 (mount, index
+and thumb points to 1 mm); the three fingertips land on the reference wrist images' tips to 0.5 px horizontally.
 
 Choices where Isaac Gym has no direct MuJoCo equivalent (the tests check the consequences):
 
 * **Scale 0.9** (PixMC's ``set_actor_scale``): joint origins, centres of mass and geom sizes are multiplied by
   ``SCALE``; masses by ``SCALE**3`` and inertias by ``SCALE**5`` (uniform density; whether Isaac Gym scales
-  mass is unknown). The fingertip offsets (spec 1.7) are not scaled: PixMC adds them to the scaled poses.
+  mass is unknown). The fingertip offsets (docs/pixmc_spec.md §1.7) are not scaled: PixMC adds them to the scaled
+  poses.
 * **Inertia**: the URDF's diagonal entries only; its products of inertia are dropped because several Allegro
   tensors are not positive definite.
 * **Gravity-free links** (``disable_gravity=True``): ``gravcomp=1`` on every robot body.
@@ -22,9 +23,9 @@ Choices where Isaac Gym has no direct MuJoCo equivalent (the tests check the con
 * **URDF joint friction/damping** are ignored (PixMC overrides damping with the drive value).
 * **Self-collision**: off by default (KukaReach's collision filter 1); ``self_collision=True`` gives filter 0
   (the other Kuka tasks). Palm/proximal-link pairs that overlap by construction are excluded.
-* **Wrist camera** in ``allegro_mount``: spec 1.6 orientation, the Franka's fovy (square pixels). Its offset
-  (0.05, 0, 0.02) is *not* scaled: a camera is not part of the scaled actor in Isaac Gym, and the reference
-  fingertip rows fit better unscaled (mean tip row 92.3 unscaled, 94.7 scaled, reference 93.1).
+* **Wrist camera** in ``allegro_mount``: the orientation of docs/pixmc_spec.md §1.6, the Franka's fovy (square
+  pixels). Its offset (0.05, 0, 0.02) is *not* scaled: a camera is not part of the scaled actor in Isaac Gym, and
+  the reference fingertip rows fit better unscaled (mean tip row 92.3 unscaled, 94.7 scaled, reference 93.1).
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ HAND_JOINTS = tuple(f"{finger}_joint_{i}" for finger in FINGERS for i in range(4
 JOINT_NAMES = ARM_JOINTS + HAND_JOINTS
 ARM_LINK_BODIES = ("iiwa7_base_link", *(f"iiwa7_link_{i}" for i in range(8)), "iiwa7_link_ee")
 FINGERTIP_SITES = tuple(f"{finger}_tip" for finger in FINGERS)
-# Spec 1.7: fingertip points in each *_link_3 frame, metres after scaling (so not scaled here).
+# docs/pixmc_spec.md §1.7: fingertip points in each *_link_3 frame, metres after scaling (so not scaled here).
 FINGERTIP_OFFSETS = {
     "index": (0.045, 0.01, 0.0),
     "middle": (0.045, 0.01, 0.0),
@@ -59,7 +60,7 @@ FINGERTIP_OFFSETS = {
 }
 DEFAULT_QPOS = (0.0, -0.4, 0.0, -1.0, 0.0, 1.0, 0.0) + (0.0,) * 16
 
-# Spec 1.3 drive table and joint limits.
+# docs/pixmc_spec.md §1.3 drive table and joint limits.
 ARM_KP, ARM_KD = 400.0, 80.0
 ARM_EFFORT = (320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0)
 ARM_LIMIT = (2.967, 2.094, 2.967, 2.094, 2.967, 2.094, 3.054)  # symmetric: [-limit, limit]

@@ -1,8 +1,8 @@
 """The PixMC world shared by all tasks: floor, lights, table, goal sphere, and fast CPU render settings.
 
-Layout follows spec 1.2. Appearance follows the reference images (grey checker floor, black background, white
-table, green goal). Render settings are tuned for llvmpipe (assets_and_rendering.md section 5): no shadows, no
-reflections, no MSAA, no skybox -- the reference frames do have shadows, ours do not.
+Layout follows docs/pixmc_spec.md §1.2. Appearance follows the reference images (grey checker floor, black
+background, white table, green goal). Render settings are tuned for llvmpipe (docs/pixmc_spec.md §6): no
+shadows, no reflections, no MSAA, no skybox -- the reference frames do have shadows, ours do not.
 """
 
 from __future__ import annotations
@@ -82,7 +82,7 @@ def _add_lights(spec: mujoco.MjSpec) -> None:
 
 
 def add_table(spec: mujoco.MjSpec) -> None:
-    """Fixed white box 0.6 x 1.0 x 0.4 m centred at (0.5, 0, 0.2) (spec 1.2)."""
+    """Fixed white box 0.6 x 1.0 x 0.4 m centred at (0.5, 0, 0.2) (docs/pixmc_spec.md §1.2)."""
     spec.worldbody.add_geom(
         name="table",
         type=mujoco.mjtGeom.mjGEOM_BOX,

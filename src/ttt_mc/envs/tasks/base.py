@@ -34,7 +34,7 @@ PropReset = Callable[["BatchSim", np.ndarray, np.random.Generator], None]  # (si
 
 
 class SuccessRule(Enum):
-    """How the per-step condition becomes the episode's success flag (spec 1.9 / 2.4)."""
+    """How the per-step condition becomes the episode's success flag (docs/pixmc_spec.md §1.9 / §2.4)."""
 
     HOLD = "hold"  # held for SUCCESS_HOLD_STEPS consecutive steps at some point (sticky afterwards)
     ANY = "any"  # true at any step (FrankaMove)
@@ -95,7 +95,7 @@ def uniform_around(
 
 
 def grasp_midpoint(sim: BatchSim) -> np.ndarray:
-    """Franka 'hand pos': midpoint of the two fingertip grasp points (spec 1.7), (N, 3)."""
+    """Franka 'hand pos': midpoint of the two fingertip grasp points (docs/pixmc_spec.md §1.7), (N, 3)."""
     left, right = (sim.site_pos(s) for s in sim.robot.fingertip_sites[:2])
     return 0.5 * (left + right)
 
@@ -114,6 +114,6 @@ def inverse_tip_dists(
 
 
 def fingertips(sim: BatchSim) -> list[np.ndarray]:
-    """Every fingertip grasp point of the robot (spec 1.7): left, right (Franka); index, middle, ring, thumb
-    (Kuka); (N, 3) each."""
+    """Every fingertip grasp point of the robot (docs/pixmc_spec.md §1.7): left, right (Franka); index, middle,
+    ring, thumb (Kuka); (N, 3) each."""
     return [sim.site_pos(site) for site in sim.robot.fingertip_sites]

@@ -1,4 +1,4 @@
-"""Cabinet family (spec 2.2 FrankaCabinet, 2.6 KukaCabinet): open the top drawer of a Sektion-like cabinet.
+"""Cabinet family (docs/pixmc_spec.md §2.2 FrankaCabinet, §2.6 KukaCabinet): open the top drawer of a cabinet.
 
 One builder, ``cabinet_task(robot)``, for both robots; a ``CabinetRobot`` block holds what differs.
 Cabinet: the robot + cabinet (no table), cabinet at (0.05, 0, 0.45) + U(+-0.075, +-0.075, +-0.05), drawer
@@ -89,7 +89,8 @@ def reset_cabinet(sim: BatchSim, ids: np.ndarray, rng: np.random.Generator) -> N
 
 
 def handle_pos(sim: BatchSim) -> np.ndarray:
-    """Handle grasp point: drawer_top origin + (0.305, 0, 0.01) in the drawer frame (spec 1.7), (N, 3)."""
+    """Handle grasp point: drawer_top origin + (0.305, 0, 0.01) in the drawer frame, (N, 3) (docs/pixmc_spec.md
+    §1.7)."""
     return sim.site_pos(cabinet.NAMES.handle_site)
 
 

@@ -1,4 +1,4 @@
-"""Move family (spec 2.4 FrankaMove, 2.8 KukaMove): carry the cube to a goal sphere.
+"""Move family (docs/pixmc_spec.md §2.4 FrankaMove, §2.8 KukaMove): carry the cube to a goal sphere.
 
 One builder, ``move_task(robot)``, for both robots; a ``MoveRobot`` block holds what differs (its ``pick`` part
 is the robot's Pick block: cube, tip terms, thresholds, reward scales).

@@ -1,4 +1,4 @@
-"""Pick family (spec 2.3 FrankaPick, 2.7 KukaPick), plus the object scene and terms shared with Move.
+"""Pick family (docs/pixmc_spec.md §2.3 FrankaPick, §2.7 KukaPick), plus the object scene and terms shared with Move.
 
 One builder, ``pick_task(robot)``, for both robots; a ``PickRobot`` block holds what differs (Move uses it too).
 Pick: lift the cube to the height 0.8.
@@ -16,9 +16,9 @@ Pick: lift the cube to the height 0.8.
   oracle:   proprio + ["palm"(3), Kuka only] + each tip(3 each) + cube(3) + cube - each tip(3 each)
             + (0.8 - cube_z)(1) = 18 + 16 = 34 (Franka), 46 + 31 = 77 (Kuka)
 
-The Kuka "palm" slot reproduces PixMC's bug (spec 1.7): it looks up a body "link_palm" that does not exist and so
-reads the env's last rigid body. That is the cube in KukaPick, the goal sphere in KukaMove and the last prop in
-KukaCabinet. With a distractor (our option) the slot keeps the target object, as without one.
+The Kuka "palm" slot reproduces PixMC's bug (docs/pixmc_spec.md §1.7): it looks up a body "link_palm" that does
+not exist and so reads the env's last rigid body. That is the cube in KukaPick, the goal sphere in KukaMove and the
+last prop in KukaCabinet. With a distractor (our option) the slot keeps the target object, as without one.
 
 Options (make_env): ``object`` swaps the cube for a test-time object (``"box"``, ``"can"``, ``"mug"``,
 ``"banana"``; ``None``/``"cube"`` = the cube) and ``distractor`` adds a second, never-rewarded object that

@@ -1,4 +1,4 @@
-"""Reach family (spec 2.1 FrankaReach, 2.5 KukaReach): bring the hand point to a goal sphere.
+"""Reach family (docs/pixmc_spec.md §2.1 FrankaReach, §2.5 KukaReach): bring the hand point to a goal sphere.
 
 One builder, ``reach_task(robot)``, for both robots; a ``ReachRobot`` block holds what differs.
   reset:    goal = goal_init + U(+-0.2, +-0.3, +-0.2);  goal_init (0.55, 0, 0.7) Franka, (0.45, 0, 0.65) Kuka
@@ -33,7 +33,7 @@ REWARD_SCALES = {"dist_reward": 0.08, "bonus_reward": 0.4, "action_penalty": 0.0
 
 
 def index_fingertip(sim: BatchSim) -> np.ndarray:
-    """The Kuka's index fingertip point (spec 1.7), (N, 3)."""
+    """The Kuka's index fingertip point (docs/pixmc_spec.md §1.7), (N, 3)."""
     return sim.site_pos(sim.robot.fingertip_sites[0])
 
 
