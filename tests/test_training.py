@@ -132,12 +132,23 @@ def test_encoder_only_checkpoint_gets_a_decoder_warm_up_before_ttt(tmp_path):
         train(cfg, tmp_path / "run")
 
 
+def test_reward_scale_overrides_reach_the_env():
+    from ttt_mc.training.builders import build_env
+
+    env = build_env(tiny_cfg("oracle", "task=kuka_cabinet", "task.reward_scales.open_pose_reward=1.5"))
+    try:
+        assert env.base_env.task.reward_scales["open_pose_reward"] == 1.5
+        assert env.base_env.task.reward_scales["goal_dist_reward"] == 6.0
+    finally:
+        env.close()
+
+
 @pytest.mark.parametrize("task", ["franka_pick", "kuka_move"])
 def test_task_variant_overrides_reach_the_scene(task):
     from ttt_mc.training.builders import build_env, task_options
 
     cfg = tiny_cfg("oracle", f"task={task}", "task.distractor=color", "task.object=mug")
-    assert task_options(cfg.task) == {"distractor": "color", "object": "mug"}
+    assert task_options(cfg.task) == {"distractor": "color", "object": "mug", "reward_scales": cfg.task.reward_scales}
     env = build_env(cfg)
     bodies = {env.base_env.model.body(i).name for i in range(env.base_env.model.nbody)}
     env.close()
