@@ -52,6 +52,16 @@ def test_torchrl_gymenv_passes_check_env_specs(task_id, kwargs):
         env.close()
 
 
+def test_an_action_of_the_wrong_shape_is_refused():
+    envs = gym.make_vec("ttt_mc/FrankaReach-v0", num_envs=2, pixels=False)
+    try:
+        envs.reset(seed=0)
+        with pytest.raises(ValueError, match=r"action must have shape \(2, 9\), got \(18,\)"):
+            envs.step(np.zeros(18))
+    finally:
+        envs.close()
+
+
 def test_unknown_keyword_is_a_type_error_naming_the_valid_ones():
     with pytest.raises(TypeError, match=r"unexpected keyword argument 'distractor'.*'episode_length'"):
         gym.make("ttt_mc/FrankaReach-v0", pixels=False, distractor="color")

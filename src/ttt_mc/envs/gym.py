@@ -101,8 +101,12 @@ class _PixMCAdapter:
         if seed is not None:
             self._env.set_seed(seed)
 
-    def _step_batch(self, actions: np.ndarray) -> TensorDictBase:
-        action = torch.as_tensor(np.asarray(actions, dtype=np.float32).reshape(self._env.num_envs, -1))
+    def _step_batch(self, actions: np.ndarray, shape: tuple[int, ...]) -> TensorDictBase:
+        """Step the PixMCEnv with ``actions`` of the action space's ``shape``."""
+        values = np.asarray(actions, dtype=np.float32)
+        if values.shape != shape:
+            raise ValueError(f"action must have shape {shape}, got {values.shape}")
+        action = torch.as_tensor(values.reshape(self._env.num_envs, -1))
         return self._env.step(TensorDict({"action": action}, batch_size=self._env.batch_size))["next"]
 
     def close(self, **kwargs: Any) -> None:
@@ -127,7 +131,7 @@ class PixMCGymEnv(_PixMCAdapter, gymnasium.Env):
         return _unbatch(_observation(td)), _unbatch(_info(td))
 
     def step(self, action: np.ndarray):
-        td = self._step_batch(action)
+        td = self._step_batch(action, self.action_space.shape)
         return (
             _unbatch(_observation(td)),
             float(td["reward"].item()),
@@ -160,7 +164,7 @@ class PixMCVectorEnv(_PixMCAdapter, VectorEnv):
         return _observation(td), _info(td)
 
     def step(self, actions: np.ndarray):
-        td = self._step_batch(actions)
+        td = self._step_batch(actions, self.action_space.shape)
         obs, info = _observation(td), _info(td)
         done = td["done"].reshape(-1).numpy()
         if done.any():
