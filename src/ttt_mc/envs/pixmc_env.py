@@ -1,12 +1,16 @@
 """``PixMCEnv``: a batched TorchRL env (batch_size [N]) running one ``TaskSpec`` on ``mujoco.batch.Batch``.
 
-Common PixMC mechanics live here (spec section 1): delta joint targets integrated from the previous target,
+Common PixMC mechanics live here (docs/pixmc_spec.md §1): delta joint targets integrated from the previous target,
 proprioception, the robot reset noise, arm-contact / timeout termination, the success counter; the task
 supplies props, reset ranges, reward terms, the success condition and the oracle features.
 
 Keys: ``pixels`` uint8 (N, 3, H, W) when pixels=True; ``proprio`` (N, P) and ``state`` (N, S) float32;
 ``success`` bool (N, 1) = the episode's success flag so far; ``action`` float32 (N, A) in [-1, 1];
-``reward`` (N, 1); ``done``/``terminated``/``truncated`` bool (N, 1), truncated = episode length reached.
+``reward`` (N, 1); ``("reward_terms", name)`` float32 (N, 1) for each of the task's reward terms, scaled (they
+sum to ``reward``; zeros after a reset); ``done``/``terminated``/``truncated`` bool (N, 1), truncated = episode
+length reached; ``unstable`` bool (N, 1): the simulation of that env became unstable during this step (MuJoCo's
+bad qpos/qvel/qacc warning, or a non-finite state), so its episode was ended (truncated, reward 0) and a new one
+started in the same step, leaving the other envs untouched. A NaN or infinite action raises ``ValueError``.
 Partial resets follow TorchRL's ``_reset`` mask, so collectors auto-reset finished envs.
 
 Departure from Isaac Gym: the first observation of an episode is the fresh reset observation (TorchRL
@@ -27,13 +31,14 @@ from ttt_mc.envs.assets.scene import add_overview_camera, compile_scene, new_sce
 from ttt_mc.envs.assets.spec_utils import add_contact_sensor
 from ttt_mc.envs.render import FrameRenderer, LocalRenderer, RenderPool
 from ttt_mc.envs.robot import RobotDescription
-from ttt_mc.envs.sim import ARM_CONTACT_SENSOR_PREFIX, BatchSim
+from ttt_mc.envs.sim import ARM_CONTACT_SENSOR_PREFIX, STABLE_FLAG, BatchSim
 from ttt_mc.envs.tasks.base import SuccessRule, TaskSpec
 
 
 def build_model(task: TaskSpec) -> tuple[mujoco.MjModel, RobotDescription]:
     """Compile the task's scene: shared world + robot + task props + arm-contact sensors."""
     spec = new_scene(task.name)
+    spec.nuserdata = STABLE_FLAG + 1  # BatchSim keeps a flag there that MuJoCo's emergency reset clears
     robot = task.add_robot(spec)
     task.add_props(spec)
     add_overview_camera(spec)
@@ -71,6 +76,7 @@ class PixMCEnv(EnvBase):
         self._success_count = np.zeros(num_envs, dtype=np.int64)
         self._renderer = self._make_renderer(num_workers) if pixels else None
         self._extra_renderers: dict[tuple[str, int], FrameRenderer] = {}
+        self.task_state_dim = task.task_state(self.sim).shape[1]  # derived from the compiled scene
         self._make_specs()
         self._rng = np.random.default_rng(seed)
 
@@ -83,8 +89,13 @@ class PixMCEnv(EnvBase):
         n, dof = self.num_envs, self.robot.num_dofs
         obs = {
             "proprio": Unbounded((n, 2 * dof), dtype=torch.float32, device=self.device),
-            "state": Unbounded((n, 2 * dof + self.task.task_state_dim), dtype=torch.float32, device=self.device),
+            "state": Unbounded((n, 2 * dof + self.task_state_dim), dtype=torch.float32, device=self.device),
             "success": Binary(n=1, shape=(n, 1), dtype=torch.bool, device=self.device),
+            "unstable": Binary(n=1, shape=(n, 1), dtype=torch.bool, device=self.device),
+            "reward_terms": Composite(
+                {name: Unbounded((n, 1), dtype=torch.float32, device=self.device) for name in self.task.reward_terms},
+                shape=(n,),
+            ),
         }
         if self.from_pixels:
             s = self.image_size
@@ -106,29 +117,33 @@ class PixMCEnv(EnvBase):
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         ids = self._reset_ids(tensordict)
-        self._reset_robot(ids)
-        self.task.reset_props(self.sim, ids, self._rng)
-        self.sim.forward(ids)
-        self._progress[ids] = 0
-        self._success_count[ids] = 0
+        self._reset_envs(ids)
         if self._renderer is not None:
             self._renderer.render(self.sim.render_state(), ids)
         return self._observation()
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = np.clip(tensordict["action"].detach().cpu().numpy().astype(np.float64), -C.ACTION_CLIP, C.ACTION_CLIP)
+        action = self._checked_action(tensordict["action"])
         self._targets = np.clip(self._targets + self._speed * action, self.sim.lower, self.sim.upper)
         self.sim.step(self._targets)
         self._progress += 1
-        reward = self.task.reward(self.sim, action)
-        self._update_success(self.task.success(self.sim))
+        unstable = self.sim.unstable_envs()
+        terms = self.task.scaled_reward_terms(self.sim, action)
+        if unstable.any():  # their state is MuJoCo's emergency reset, not the task's: no reward from it
+            terms = {name: np.where(unstable, 0.0, term) for name, term in terms.items()}
+        reward = sum(terms.values())
+        self._update_success(self.task.success(self.sim) & ~unstable)
         terminated = self.sim.arm_contact() if C.ARM_CONTACT_TERMINATES else np.zeros(self.num_envs, bool)
         if self.task.failure is not None:
             terminated = terminated | self.task.failure(self.sim)
-        truncated = self._progress >= self.episode_length
+        terminated &= ~unstable
+        truncated = (self._progress >= self.episode_length) | unstable
+        success = self.success
+        if unstable.any():  # end those episodes (truncated) and start new ones now, so no bad state is seen
+            self._reset_envs(np.flatnonzero(unstable))
         if self._renderer is not None:
             self._renderer.render(self.sim.render_state(), np.arange(self.num_envs))
-        out = self._observation()
+        out = self._observation(terms, success, unstable)
         out.update(
             {
                 "reward": self._column(reward, torch.float32),
@@ -145,15 +160,34 @@ class PixMCEnv(EnvBase):
             return np.flatnonzero(tensordict["_reset"].reshape(self.num_envs).cpu().numpy())
         return np.arange(self.num_envs)
 
+    def _checked_action(self, action: torch.Tensor) -> np.ndarray:
+        """The action as float64 numpy, clipped to the action range; NaN or infinite entries are an error."""
+        values = action.detach().cpu().numpy().astype(np.float64)
+        bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
+        if bad.size:
+            shown = {int(row): values[row].tolist() for row in bad[:3]}
+            raise ValueError(f"action has NaN or infinite entries in env row(s) {bad.tolist()}: {shown}")
+        return np.clip(values, -C.ACTION_CLIP, C.ACTION_CLIP)
+
+    def _reset_envs(self, ids: np.ndarray) -> None:
+        """Start a new episode in envs ``ids``: robot reset noise, the task's prop reset, counters to zero."""
+        self._reset_robot(ids)
+        self.task.reset_props(self.sim, ids, self._rng)
+        self.sim.forward(ids)
+        self._progress[ids] = 0
+        self._success_count[ids] = 0
+
     def _reset_robot(self, ids: np.ndarray) -> None:
-        """Spec 1.5: q = clamp(default + U(-0.125, 0.125), lower, upper) per joint; at rest; target = q."""
+        """q = clamp(default + U(-0.125, 0.125), lower, upper) per joint; at rest; target = q (docs/pixmc_spec.md
+        §1.5)."""
         noise = self._rng.uniform(-C.RESET_NOISE, C.RESET_NOISE, size=(len(ids), self.robot.num_dofs))
         q = np.clip(np.asarray(self.robot.default_qpos) + noise, self.sim.lower, self.sim.upper)
         self.sim.set_robot_state(ids, q)
         self._targets[ids] = q
 
     def _update_success(self, condition: np.ndarray) -> None:
-        """Spec 1.9: count consecutive steps; once the count reaches the hold length it stays (sticky)."""
+        """Count consecutive steps; once the count reaches the hold length it stays, sticky (docs/pixmc_spec.md
+        §1.9)."""
         count = self._success_count
         if self.task.success_rule is SuccessRule.ANY:
             self._success_count = np.maximum(count, condition.astype(np.int64) * C.SUCCESS_HOLD_STEPS)
@@ -165,18 +199,36 @@ class PixMCEnv(EnvBase):
         return self._success_count >= C.SUCCESS_HOLD_STEPS
 
     def proprio(self) -> np.ndarray:
-        """[2 (q - lower) / (upper - lower) - 1, 0.1 qdot], clipped to +-5 (spec 1.6)."""
+        """[2 (q - lower) / (upper - lower) - 1, 0.1 qdot], clipped to +-5 (docs/pixmc_spec.md §1.6)."""
         lo, hi = self.sim.lower, self.sim.upper
         q_scaled = 2.0 * (self.sim.q - lo) / (hi - lo) - 1.0
         return np.clip(np.concatenate([q_scaled, C.DOF_VELOCITY_SCALE * self.sim.qd], axis=1), -C.OBS_CLIP, C.OBS_CLIP)
 
-    def _observation(self) -> TensorDictBase:
+    def _observation(
+        self,
+        reward_terms: dict[str, np.ndarray] | None = None,
+        success: np.ndarray | None = None,
+        unstable: np.ndarray | None = None,
+    ) -> TensorDictBase:
+        """The observation keys. After a step: the scaled ``reward_terms`` ((N,) each), the episodes' ``success``
+        flags and which envs were ``unstable``; after a reset (None): zeros, the counters' flags, False."""
         proprio = self.proprio()
         state = np.clip(np.concatenate([proprio, self.task.task_state(self.sim)], axis=1), -C.OBS_CLIP, C.OBS_CLIP)
         obs = {
             "proprio": torch.as_tensor(proprio, dtype=torch.float32, device=self.device),
             "state": torch.as_tensor(state, dtype=torch.float32, device=self.device),
-            "success": self._column(self.success, torch.bool),
+            "success": self._column(self.success if success is None else success, torch.bool),
+            "unstable": self._column(np.zeros(self.num_envs, bool) if unstable is None else unstable, torch.bool),
+            "reward_terms": TensorDict(
+                {
+                    name: self._column(reward_terms[name], torch.float32)
+                    if reward_terms is not None
+                    else torch.zeros(self.num_envs, 1, device=self.device)
+                    for name in self.task.reward_terms
+                },
+                batch_size=self.batch_size,
+                device=self.device,
+            ),
         }
         if self._renderer is not None:
             # one copy: the shared buffer is reused by the next render, and CHW should be contiguous

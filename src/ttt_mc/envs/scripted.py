@@ -29,7 +29,7 @@ from torchrl.envs.utils import step_mdp
 
 from ttt_mc.envs import constants as C
 from ttt_mc.envs.robot import RobotDescription
-from ttt_mc.envs.tasks.pick import FRANKA_GOAL_HEIGHT as PICK_GOAL_HEIGHT
+from ttt_mc.envs.tasks.pick import GOAL_HEIGHT as PICK_GOAL_HEIGHT
 
 if TYPE_CHECKING:
     from ttt_mc.envs.pixmc_env import PixMCEnv
@@ -88,7 +88,7 @@ def closest_frame(current: np.ndarray, approach: Sequence[float], closings: Sequ
 
 
 def unscale_q(q_scaled: np.ndarray, robot: RobotDescription) -> np.ndarray:
-    """Invert the proprio scaling ``2 (q - lower) / (upper - lower) - 1`` (spec 1.6)."""
+    """Invert the proprio scaling ``2 (q - lower) / (upper - lower) - 1`` (docs/pixmc_spec.md §1.6)."""
     lower, upper = np.asarray(robot.lower), np.asarray(robot.upper)
     return lower + (np.asarray(q_scaled, float) + 1.0) * (upper - lower) / 2.0
 
