@@ -281,8 +281,10 @@ class MaskedAutoencoderViT(nn.Module):
         x = torch.einsum("nhwpqc->nchpwq", x.reshape(x.shape[0], h, h, p, p, 3))
         return x.reshape(x.shape[0], 3, h * p, h * p)
 
-    def random_masking(self, x: torch.Tensor, mask_ratio: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Keep ``int(L * (1 - mask_ratio))`` random tokens per sample (argsort of uniform noise).
+    def random_masking(
+        self, x: torch.Tensor, mask_ratio: float, generator: torch.Generator | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Keep ``int(L * (1 - mask_ratio))`` random tokens per sample (argsort of uniform noise from ``generator``).
 
         Returns the kept tokens, the binary mask (N, L) with 1 = removed, and ``ids_restore`` to unshuffle.
         """
@@ -290,7 +292,9 @@ class MaskedAutoencoderViT(nn.Module):
             raise ValueError(f"mask_ratio must be in [0, 1), got {mask_ratio}")
         n, length, d = x.shape
         len_keep = int(length * (1 - mask_ratio))
-        ids_shuffle = torch.argsort(torch.rand(n, length, device=x.device), dim=1)
+        noise_device = x.device if generator is None else generator.device
+        noise = torch.rand(n, length, generator=generator, device=noise_device).to(x.device)
+        ids_shuffle = torch.argsort(noise, dim=1)
         ids_restore = torch.argsort(ids_shuffle, dim=1)
         ids_keep = ids_shuffle[:, :len_keep]
         kept = torch.gather(x, 1, ids_keep.unsqueeze(-1).expand(-1, -1, d))
@@ -298,10 +302,12 @@ class MaskedAutoencoderViT(nn.Module):
         mask[:, :len_keep] = 0
         return kept, torch.gather(mask, 1, ids_restore), ids_restore
 
-    def forward_encoder(self, imgs: torch.Tensor, mask_ratio: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def forward_encoder(
+        self, imgs: torch.Tensor, mask_ratio: float, generator: torch.Generator | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Encode the visible patches: (latent (N, 1 + kept, D) after ``norm``, mask, ids_restore)."""
         enc = self.encoder
-        x, mask, ids_restore = self.random_masking(enc.embed_patches(imgs), mask_ratio)
+        x, mask, ids_restore = self.random_masking(enc.embed_patches(imgs), mask_ratio, generator)
         return enc.norm(enc.run_blocks(enc.prepend_cls(x))), mask, ids_restore
 
     def forward_decoder(self, latent: torch.Tensor, ids_restore: torch.Tensor) -> torch.Tensor:
@@ -326,9 +332,11 @@ class MaskedAutoencoderViT(nn.Module):
         loss = ((pred.float() - target) ** 2).mean(dim=-1)
         return (loss * mask).sum() / mask.sum()
 
-    def forward(self, imgs: torch.Tensor, mask_ratio: float = 0.75) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def forward(
+        self, imgs: torch.Tensor, mask_ratio: float = 0.75, generator: torch.Generator | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """(loss, pred, mask); the loss is computed in fp32 even inside an autocast region."""
-        latent, mask, ids_restore = self.forward_encoder(imgs, mask_ratio)
+        latent, mask, ids_restore = self.forward_encoder(imgs, mask_ratio, generator)
         pred = self.forward_decoder(latent, ids_restore)
         with torch.autocast(device_type=imgs.device.type, enabled=False):
             loss = self.forward_loss(imgs, pred, mask)

@@ -1,5 +1,6 @@
-"""Test-time training of the vision encoder (TTT-MC)."""
+"""Test-time training of the vision encoder (TTT-MC): during training (the hook) and at deployment."""
 
-from ttt_mc.ttt.hook import TTTHook, make_ttt_optimizer
+from ttt_mc.ttt.adaptation import EncoderAdaptation, make_ttt_optimizer
+from ttt_mc.ttt.hook import TTTHook
 
-__all__ = ["TTTHook", "make_ttt_optimizer"]
+__all__ = ["EncoderAdaptation", "TTTHook", "make_ttt_optimizer"]
