@@ -1,0 +1,101 @@
+"""Deployment-time TTT: the encoder keeps learning by masked reconstruction on the frames seen while acting.
+
+Every ``every`` env steps, :class:`~ttt_mc.ttt.adaptation.EncoderAdaptation` takes its steps on the last
+``window`` frames (of all envs of the batch, newest last). The policy heads never change: only encoder
+parameters are in the optimizer, and the policy's image projector holds its own copy of the final norm.
+
+Modes (as TTT-MAE resets per test sample and PAD per episode):
+
+- ``episodic``: the trained weights, a fresh optimizer and an empty window at every episode start. The envs of
+  a batch share one encoder, so all of them must start together: run the episodes in synchronous rounds
+  (``run_episodes(..., synchronous=True)``); the N episodes of a round then share one adaptation stream, and
+  ``num_envs=1`` gives strictly per-episode adaptation.
+- ``online``: one stream for the whole evaluation, never reset.
+
+It plugs into :func:`ttt_mc.evaluation.run_episodes` as its ``adapter`` (``episode_start`` and ``observe``).
+"""
+
+from __future__ import annotations
+
+import copy
+from collections import deque
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+
+from ttt_mc.models.mae import MaskedAutoencoderViT
+from ttt_mc.ttt.adaptation import EncoderAdaptation
+
+ADAPT_MODES = ("off", "episodic", "online")
+
+
+class DeploymentTTT:
+    """Adapts ``mae.encoder`` (the object the policy's feature extractor holds) on the frames it observes."""
+
+    def __init__(
+        self,
+        mae: MaskedAutoencoderViT,
+        mode: str,
+        num_envs: int,
+        *,
+        every: int,
+        window: int,
+        steps: int,
+        batch_size: int,
+        mask_ratio: float,
+        optimizer: str,
+        lr: float,
+        autocast: bool = True,
+        seed: int = 0,
+        pixel_key: str = "pixels",
+    ) -> None:
+        if mode not in ADAPT_MODES[1:]:
+            raise ValueError(f"unknown adaptation mode {mode!r}; expected one of {ADAPT_MODES[1:]} (off: no adapter)")
+        for name, value in (("every", every), ("window", window), ("num_envs", num_envs)):
+            if not isinstance(value, int) or value <= 0:
+                raise ValueError(f"adapt.{name} must be a positive int, got {value!r}")
+        self.adaptation = EncoderAdaptation(
+            mae,
+            steps=steps,
+            batch_size=batch_size,
+            mask_ratio=mask_ratio,
+            optimizer=optimizer,
+            lr=lr,
+            autocast=autocast,
+            seed=seed,
+        )
+        self.mae, self.mode, self.num_envs = mae, mode, num_envs
+        self.every, self.pixel_key = every, pixel_key
+        self.trained_encoder = copy.deepcopy(mae.encoder.state_dict())
+        self.frames: deque[torch.Tensor] = deque(maxlen=window)
+        self.steps_seen = 0
+        self.losses: list[float] = []
+
+    def episode_start(self, env_ids: np.ndarray) -> None:
+        """``episodic``: back to the trained encoder (all envs start together); ``online``: nothing."""
+        if self.mode != "episodic":
+            return
+        if len(env_ids) != self.num_envs:
+            raise RuntimeError(
+                f"episodic adaptation restores the encoder that all {self.num_envs} envs share, but only envs "
+                f"{env_ids.tolist()} start an episode; run the episodes in synchronous rounds"
+            )
+        self.restore()
+
+    def restore(self) -> None:
+        """The trained encoder weights, a fresh optimizer, no frames."""
+        self.mae.encoder.load_state_dict(self.trained_encoder)
+        self.adaptation.reset_optimizer()
+        self.frames.clear()
+        self.steps_seen = 0
+
+    def observe(self, td: TensorDictBase) -> None:
+        """Store the step's frames; every ``every``-th step, adapt on the window."""
+        self.frames.extend(td[self.pixel_key].unbind(0))
+        self.steps_seen += 1
+        if self.steps_seen % self.every == 0:
+            frames = list(self.frames)
+            self.losses.append(
+                self.adaptation.adapt(lambda index: torch.stack([frames[i] for i in index]), len(frames))
+            )
