@@ -36,7 +36,7 @@ def test_wilson_interval_matches_hand_computed_values():
     low, high = wilson_interval(0, 10)
     assert low == 0.0 and high == pytest.approx(0.277533, abs=1e-6)
     low, high = wilson_interval(10, 10)
-    assert low == pytest.approx(0.722467, abs=1e-6) and high == pytest.approx(1.0)
+    assert low == pytest.approx(0.722467, abs=1e-6) and high == 1.0
 
 
 @pytest.mark.parametrize(("successes", "n", "message"), [(1, 0, "n must"), (11, 10, "successes"), (-1, 4, "successes")])

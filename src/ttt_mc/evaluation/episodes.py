@@ -13,6 +13,7 @@ on it (deployment-time TTT reads the frames there).
 from __future__ import annotations
 
 import csv
+import io
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -25,6 +26,7 @@ from tensordict import TensorDictBase
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
+from ttt_mc._io import atomic_write_bytes
 from ttt_mc.envs.scripted import ScriptedController
 
 Z_95 = 1.959963984540054  # two-sided 95 % normal quantile
@@ -43,7 +45,9 @@ def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, flo
     denominator = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denominator
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denominator
-    return max(0.0, centre - half), min(1.0, centre + half)
+    low = 0.0 if successes == 0 else max(0.0, centre - half)  # exact at the ends (no rounding residue)
+    high = 1.0 if successes == n else min(1.0, centre + half)
+    return low, high
 
 
 class EpisodeAdapter(Protocol):
@@ -90,15 +94,15 @@ class EpisodeResults:
             "mean_length": float(self.lengths.mean()),
         }
 
-    def write_csv(self, path: str | Path) -> None:
-        """One row per episode: episode, env, success (0/1), return, length."""
-        with open(path, "w", newline="") as f:
-            writer = csv.writer(f)
-            writer.writerow(["episode", "env", "success", "return", "length"])
-            for i, (env, ok, ret, length) in enumerate(
-                zip(self.env_index, self.success, self.returns, self.lengths, strict=True)
-            ):
-                writer.writerow([i, int(env), int(ok), f"{ret:.6g}", int(length)])
+    def write_csv(self, path: str | Path) -> Path:
+        """One row per episode: episode, env, success (0/1), return, length (written atomically)."""
+        text = io.StringIO()
+        writer = csv.writer(text, lineterminator="\n")
+        writer.writerow(["episode", "env", "success", "return", "length"])
+        rows = zip(self.env_index, self.success, self.returns, self.lengths, strict=True)
+        for i, (env, ok, ret, length) in enumerate(rows):
+            writer.writerow([i, int(env), int(ok), f"{ret:.6g}", int(length)])
+        return atomic_write_bytes(path, text.getvalue().encode())
 
 
 def episode_quotas(num_episodes: int, num_envs: int) -> np.ndarray:

@@ -1,0 +1,137 @@
+"""Evaluate a trained run (or the scripted controller) on its task or a shifted one; write CSV, JSON and GIF.
+
+The policy is rebuilt with the training builders from the run's config; :func:`model_state` is the only code
+that knows the checkpoint's layout.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf, open_dict
+from torchrl.envs import EnvBase
+
+from ttt_mc._io import atomic_write_bytes
+from ttt_mc.evaluation.episodes import ScriptedPolicy, run_episodes
+from ttt_mc.evaluation.recording import EpisodeRecorder
+from ttt_mc.models import MaskedAutoencoderViT
+from ttt_mc.training.builders import build_env, build_mae_for, build_policy
+from ttt_mc.training.config import resolve_device
+from ttt_mc.ttt import DeploymentTTT
+
+MODEL_KEYS = ("actor", "critic", "mae")
+
+
+def model_state(checkpoint: Path) -> dict:
+    """The model parts of a training checkpoint: ``actor``, ``critic`` and ``mae`` state dicts (``mae`` None
+    for the oracle)."""
+    if not checkpoint.is_file():
+        raise FileNotFoundError(f"no checkpoint at {checkpoint}")
+    try:
+        state = torch.load(checkpoint, map_location="cpu", weights_only=False)
+    except Exception as error:  # torn or foreign file: say which and why
+        raise ValueError(f"{checkpoint} is not a readable checkpoint ({error})") from error
+    missing = [key for key in MODEL_KEYS if not isinstance(state, dict) or key not in state]
+    if missing:
+        raise ValueError(f"{checkpoint} lacks {missing}: expected a ttt_mc training checkpoint")
+    return {key: state[key] for key in MODEL_KEYS}
+
+
+def evaluation_config(cfg: DictConfig, settings: DictConfig) -> DictConfig:
+    """The run's config with the evaluation's env count, render workers and seed."""
+    cfg = cfg.copy()
+    with open_dict(cfg):
+        cfg.scale.num_envs = settings.num_envs
+        cfg.scale.num_workers = settings.num_workers
+        cfg.seed = settings.seed
+    return cfg
+
+
+def trained_policy(cfg: DictConfig, env: EnvBase, state: dict, device: torch.device):
+    """The run's rollout policy with its trained weights, and its MAE (None for the oracle)."""
+    mae: MaskedAutoencoderViT | None = None
+    if cfg.method.pixels:
+        mae = build_mae_for(cfg).to(device)
+        mae.load_state_dict(state["mae"])
+        mae.eval()
+    policy = build_policy(cfg, env, device, mae)
+    policy.actor.load_state_dict(state["actor"])
+    policy.critic.load_state_dict(state["critic"])
+    if device.type == "cpu":
+        return policy.rollout_policy, mae
+    return lambda td: policy.rollout_policy(td.to(device)).to(env.device), mae
+
+
+def deployment_adapter(settings: DictConfig, mae: MaskedAutoencoderViT | None, autocast: bool) -> DeploymentTTT | None:
+    adapt = settings.adapt
+    if str(adapt.mode) == "off":
+        return None
+    if mae is None:
+        raise ValueError(f"adapt={adapt.mode} needs a pixel policy with an encoder; this run's method has none")
+    return DeploymentTTT(
+        mae,
+        str(adapt.mode),
+        settings.num_envs,
+        every=adapt.every,
+        window=adapt.window,
+        steps=adapt.steps,
+        batch_size=adapt.batch_size,
+        mask_ratio=adapt.mask_ratio,
+        optimizer=adapt.optimizer,
+        lr=adapt.lr,
+        autocast=autocast,
+        seed=settings.seed,
+    )
+
+
+def evaluate(cfg: DictConfig, settings: DictConfig, out: Path, name: str, checkpoint: Path | None) -> dict:
+    """Run ``settings.episodes`` episodes; write ``out/<name>.csv``, ``.json`` (returned) and ``.gif``."""
+    torch.set_num_threads(settings.threads)
+    cfg = evaluation_config(cfg, settings)
+    device = resolve_device(settings.device)
+    state = model_state(checkpoint) if settings.policy == "trained" else None
+    env = build_env(cfg)
+    try:
+        if state is None:
+            policy, adapter = ScriptedPolicy(env), None
+        else:
+            policy, mae = trained_policy(cfg, env, state, device)
+            adapter = deployment_adapter(settings, mae, cfg.autocast)
+        recorder = EpisodeRecorder(env, settings.gif.size, settings.gif.stride) if settings.gif.enabled else None
+        results = run_episodes(
+            env,
+            policy,
+            settings.episodes,
+            deterministic=settings.deterministic,
+            adapter=adapter,
+            synchronous=str(settings.adapt.mode) == "episodic",
+            on_step=recorder,
+        )
+    finally:
+        env.close()
+    out.mkdir(parents=True, exist_ok=True)
+    files = [results.write_csv(out / f"{name}.csv")]
+    if recorder is not None:
+        files.append(recorder.save(out / f"{name}.gif"))
+    summary = {
+        "name": name,
+        "task": cfg.task.name,
+        "method": cfg.method.name if settings.policy == "trained" else "scripted",
+        "task_config": OmegaConf.to_container(cfg.task, resolve=True),
+        "checkpoint": None if checkpoint is None else str(checkpoint),
+        "deterministic": bool(settings.deterministic),
+        "seed": settings.seed,
+        "num_envs": settings.num_envs,
+        "adapt": OmegaConf.to_container(settings.adapt, resolve=True),
+        "adapt_updates": 0 if adapter is None else len(adapter.losses),
+        "adapt_loss_mean": None if adapter is None or not adapter.losses else float(np.mean(adapter.losses)),
+        **results.summary(),
+    }
+    json_path = out / f"{name}.json"
+    files.append(json_path)
+    summary["files"] = [str(path) for path in files]
+    atomic_write_bytes(json_path, (json.dumps(summary, indent=2) + "\n").encode())
+    return summary
