@@ -5,6 +5,7 @@ from __future__ import annotations
 import torch
 
 from ttt_mc.envs.pixmc_env import PixMCEnv
+from ttt_mc.envs.shifts import SCENE_SHIFTS
 from ttt_mc.envs.tasks import TASKS
 
 ENV_OPTIONS = ("episode_length",)  # options handled by the env itself; tasks add their own (TaskSpec.options)
@@ -24,7 +25,8 @@ def make_env(
     """The PixMC task ``name`` (see ``TASK_NAMES``) as a batched TorchRL env with ``num_envs`` copies.
 
     ``num_workers > 1`` renders across that many processes (one core each); physics stays in this process.
-    ``options``: ``episode_length`` (int, default the spec's) or a task-specific option of that task.
+    ``options``: ``episode_length`` (int, default the spec's), a scene shift of ``shifts.SCENE_SHIFTS`` (any task)
+    or a task-specific option of that task.
     """
     if name not in TASKS:
         raise ValueError(f"unknown task {name!r}; valid names: {sorted(TASKS)}")
@@ -36,10 +38,12 @@ def make_env(
     for key, value in options.items():
         if key in task.options:
             task = task.options[key](task, value)
+        elif key in SCENE_SHIFTS:
+            task = SCENE_SHIFTS[key](task, value)
         elif key in ENV_OPTIONS:
             env_options[key] = value
         else:
-            valid = sorted({*ENV_OPTIONS, *task.options})
+            valid = sorted({*ENV_OPTIONS, *SCENE_SHIFTS, *task.options})
             raise ValueError(f"unknown option {key!r} for task {name!r}; valid options: {valid}")
     episode_length = env_options.get("episode_length")
     if episode_length is not None and (not isinstance(episode_length, int) or episode_length <= 0):

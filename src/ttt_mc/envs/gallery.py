@@ -1,9 +1,11 @@
-"""Picture gallery of every task and variant: ``python -m ttt_mc.envs.gallery [--out docs/images]``.
+"""Picture gallery of every task and variant: ``python -m ttt_mc.envs.gallery [--out docs/images] [--shifts]``.
 
-For each task in ``TASK_NAMES`` and each value of its variant options (``object``, ``distractor``), the
-first observation after a reset is saved as ``<task>[_<option>-<value>]_{wrist,overview}.png`` (the policy's
-wrist view, and a free camera looking at robot and props from behind the robot), plus a labelled contact sheet
-``gallery.png`` and a sheet of the eight plain tasks, ``tasks.png`` (the README's figure).
+For each task in ``TASK_NAMES`` and each value of its variant options (``object``, ``distractor``; for the reach
+tasks ``goal_color`` and ``distractor``), the first observation after a reset is saved as
+``<task>[_<option>-<value>]_{wrist,overview}.png`` (the policy's wrist view, and a free camera looking at robot
+and props from behind the robot), plus a labelled contact sheet ``gallery.png`` and a sheet of the eight plain
+tasks, ``tasks.png`` (the README's figure). ``--shifts`` writes only the test-time shifts of ``envs/shifts.py``
+on FrankaReach (scene shifts and reach options) and their sheet ``shifts.png``.
 """
 
 from __future__ import annotations
@@ -18,9 +20,12 @@ from PIL import Image, ImageDraw
 from ttt_mc.envs import TASK_NAMES, make_env
 from ttt_mc.envs.assets.objects import DISTRACTOR_KINDS, OBJECT_KINDS
 from ttt_mc.envs.render import FrameRenderer
+from ttt_mc.envs.shifts import REACH_SHIFT_VALUES, SHIFT_VALUES
 from ttt_mc.envs.tasks import TASKS
 
 VARIANT_VALUES = {"object": tuple(k for k in OBJECT_KINDS if k != "cube"), "distractor": DISTRACTOR_KINDS}
+TASK_VARIANT_VALUES = {"franka_reach": REACH_SHIFT_VALUES, "kuka_reach": REACH_SHIFT_VALUES}  # others: VARIANT_VALUES
+SHIFT_TASK = "franka_reach"
 VIEWS = ("wrist", "overview")
 SHEET_THUMB = 112  # contact-sheet thumbnail size (px)
 LABEL_HEIGHT = 14
@@ -28,12 +33,12 @@ OVERVIEW_LOOKAT = (0.55, 0.0, 0.5)
 OVERVIEW_DISTANCE, OVERVIEW_AZIMUTH, OVERVIEW_ELEVATION = 1.9, 135.0, -30.0  # metres, degrees
 
 
-def variants(task_options: tuple[str, ...]) -> list[dict[str, str]]:
+def variants(task_options: tuple[str, ...], values: dict = VARIANT_VALUES) -> list[dict[str, str]]:
     """The plain task, then one variant per value of each option the task supports (one option at a time).
 
-    Options without entries in ``VARIANT_VALUES`` are not pictured.
+    Options without entries in ``values`` are not pictured.
     """
-    return [{}] + [{opt: v} for opt in task_options if opt in VARIANT_VALUES for v in VARIANT_VALUES[opt]]
+    return [{}] + [{opt: v} for opt in task_options if opt in values for v in values[opt]]
 
 
 def variant_label(task: str, options: dict[str, str]) -> str:
@@ -93,18 +98,38 @@ def write_gallery(out: Path, size: int = 224, seed: int = 0, tasks: list[str] | 
     for task in tasks or TASK_NAMES:
         if task not in TASKS:
             raise ValueError(f"unknown task {task!r}; valid names: {sorted(TASKS)}")
-        for options in variants(tuple(TASKS[task].options)):
-            label = variant_label(task, options)
-            views = render_variant(task, options, size, seed)
-            for view in VIEWS:
-                written.append(out / f"{label}_{view}.png")
-                save_png(views[view], written[-1])
-            rows.append((label, views))
+        for options in variants(tuple(TASKS[task].options), TASK_VARIANT_VALUES.get(task, VARIANT_VALUES)):
+            rows.append(save_variant(out, task, options, size, seed, written))
     plain = [(label, views) for label, views in rows if label in TASKS]
     written.append(out / "tasks.png")
     save_png(contact_sheet(plain, cols=4), written[-1])
     written.append(out / "gallery.png")
     save_png(contact_sheet(rows), written[-1])
+    return written
+
+
+def save_variant(out: Path, task: str, options: dict[str, str], size: int, seed: int, written: list[Path]) -> tuple:
+    """Render one variant, save its views (appending the paths to ``written``); return its contact-sheet row."""
+    label = variant_label(task, options)
+    views = render_variant(task, options, size, seed)
+    for view in VIEWS:
+        written.append(out / f"{label}_{view}.png")
+        save_png(views[view], written[-1])
+    return label, views
+
+
+def write_shift_gallery(out: Path, size: int = 224, seed: int = 0) -> list[Path]:
+    """Every test-time shift on ``SHIFT_TASK``, one option at a time, and the sheet ``shifts.png`` (the plain
+    task first, for comparison; its own images are the main gallery's and are not rewritten)."""
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    rows = [(SHIFT_TASK, render_variant(SHIFT_TASK, {}, size, seed))]
+    for options in variants(tuple(SHIFT_VALUES) + tuple(REACH_SHIFT_VALUES), {**SHIFT_VALUES, **REACH_SHIFT_VALUES})[
+        1:
+    ]:
+        rows.append(save_variant(out, SHIFT_TASK, options, size, seed, written))
+    written.append(out / "shifts.png")
+    save_png(contact_sheet(rows, cols=4), written[-1])
     return written
 
 
@@ -114,8 +139,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--size", type=int, default=224, help="image size in pixels")
     parser.add_argument("--seed", type=int, default=0, help="reset seed")
     parser.add_argument("--tasks", nargs="*", default=None, help="subset of task names (default: all)")
+    parser.add_argument("--shifts", action="store_true", help=f"only the test-time shifts, on {SHIFT_TASK}")
     args = parser.parse_args(argv)
-    paths = write_gallery(args.out, args.size, args.seed, args.tasks)
+    if args.shifts:
+        paths = write_shift_gallery(args.out, args.size, args.seed)
+    else:
+        paths = write_gallery(args.out, args.size, args.seed, args.tasks)
     total = sum(p.stat().st_size for p in paths)
     print(f"wrote {len(paths)} images to {args.out} ({total / 1e6:.2f} MB)")
 

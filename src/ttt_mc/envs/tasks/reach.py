@@ -15,6 +15,7 @@ import numpy as np
 from ttt_mc.envs.assets.franka import add_franka
 from ttt_mc.envs.assets.kuka import add_kuka
 from ttt_mc.envs.assets.scene import add_goal, add_table
+from ttt_mc.envs.shifts import reach_options
 from ttt_mc.envs.sim import BatchSim
 from ttt_mc.envs.tasks.base import TaskSpec, action_penalty, grasp_midpoint, uniform_around
 
@@ -59,6 +60,7 @@ FRANKA_REACH = TaskSpec(
     success=lambda sim: _goal_dist(sim) <= FRANKA_BONUS_RADIUS,
     task_state=_franka_reach_state,
     task_state_dim=9,
+    options=reach_options(FRANKA_GOAL_INIT, FRANKA_GOAL_DELTA),
 )
 
 TASKS = {FRANKA_REACH.name: FRANKA_REACH}
@@ -113,6 +115,7 @@ KUKA_REACH = TaskSpec(
     success=lambda sim: _kuka_goal_dist(sim) <= KUKA_BONUS_RADIUS,
     task_state=_kuka_reach_state,
     task_state_dim=9,
+    options=reach_options(KUKA_GOAL_INIT, KUKA_GOAL_DELTA),
 )
 
 TASKS[KUKA_REACH.name] = KUKA_REACH
