@@ -56,6 +56,15 @@ def test_trained_run_writes_csv_summary_and_gif(trained_run, capsys):
     assert gif.size == (96, 48) and gif.n_frames == 3, "wrist beside overview; 5 drawn steps at stride 2"
 
 
+def test_scene_shifts_reach_the_evaluation_env(trained_run):
+    args = [f"run={trained_run}", *QUICK, "task.env.lighting=dim", "task.env.distractor=sphere", "gif.enabled=false"]
+    assert main(args) == 0
+    summary = json.loads(
+        (trained_run / "eval" / "distractor-sphere_episode_length-6_lighting-dim_adapt-off.json").read_text()
+    )
+    assert summary["task_config"]["lighting"] == "dim" and summary["task_config"]["distractor"] == "sphere"
+
+
 def test_checkpoint_argument_and_an_explicit_name(trained_run):
     args = [f"checkpoint={trained_run / 'checkpoint.pt'}", *QUICK, "name=plain", "gif.enabled=false"]
     assert main(args) == 0
@@ -84,7 +93,8 @@ def test_the_scripted_controller_through_the_cli_gives_its_known_success(tmp_pat
         (["colour=red"], "unknown setting 'colour'"),
         (["task.iterations=3"], "'task.iterations' is not a scene option"),
         (["policy=scripted", "adapt=online"], "no encoder to adapt"),
-        (["task.env.distractor=size"], "unknown option 'distractor' for task 'franka_reach'"),
+        (["task.env.distractor=size"], "unknown distractor 'size'; valid values: ['sphere']"),
+        (["task.env.object=mug"], "unknown option 'object' for task 'franka_reach'"),
     ],
 )
 def test_bad_input_is_one_line_and_writes_nothing(trained_run, capsys, args, message):
