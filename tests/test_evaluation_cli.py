@@ -66,7 +66,7 @@ def test_scene_shifts_reach_the_evaluation_env(trained_run):
 
 
 def test_checkpoint_argument_and_an_explicit_name(trained_run):
-    args = [f"checkpoint={trained_run / 'checkpoint.pt'}", *QUICK, "name=plain", "gif.enabled=false"]
+    args = [f"checkpoint={trained_run / 'checkpoint.pt'}", *QUICK, "name=plain", "gif.enabled=false", "adapt=off"]
     assert main(args) == 0
     assert not (trained_run / "eval" / "plain.gif").exists()
     assert json.loads((trained_run / "eval" / "plain.json").read_text())["adapt_updates"] == 0
@@ -89,6 +89,8 @@ def test_the_scripted_controller_through_the_cli_gives_its_known_success(tmp_pat
     ("args", "message"),
     [
         (["episodes=0"], "episodes must be a positive integer, got 0"),
+        (["deterministic=maybe"], "deterministic must be true or false, got 'maybe'"),
+        (["seed=abc"], "seed must be an integer, got 'abc'"),
         (["adapt=sometimes"], "adapt='sometimes'; expected one of"),
         (["colour=red"], "unknown setting 'colour'"),
         (["task.iterations=3"], "'task.iterations' is not a scene option"),

@@ -17,9 +17,9 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from ttt_mc._paths import config_dir
+from ttt_mc.training.builders import TASK_TRAINING_KEYS
 
 POLICIES = ("trained", "scripted")
-TASK_TRAINING_KEYS = ("name", "iterations", "lr_state", "lr_pixels")  # task keys that are not scene options
 USAGE = __doc__
 
 
@@ -37,11 +37,11 @@ def parse_arguments(argv: Sequence[str]) -> tuple[DictConfig, dict]:
             raise EvaluationError(f"expected key=value, got {argument!r}")
         if key.startswith("task."):
             option = key.removeprefix("task.").removeprefix("env.")
-            if not option or "." in option or option in TASK_TRAINING_KEYS:
+            if not option or "." in option or option in TASK_TRAINING_KEYS:  # keys that are not scene options
                 raise EvaluationError(f"{key!r} is not a scene option (expected task.env.NAME=VALUE)")
             scene[option] = OmegaConf.from_dotlist([f"v={value}"]).v
-        elif key == "adapt":
-            dotted.append(f"adapt.mode={value}")
+        elif key in ("adapt", "adapt.mode"):
+            dotted.append(f"adapt.mode='{value}'")  # quoted: YAML would read off as false
         elif OmegaConf.select(settings, key, default="__missing__") == "__missing__":
             valid = sorted(k for k in settings if k != "adapt") + ["adapt", "task.env.*"]
             raise EvaluationError(f"unknown setting {key!r}; valid settings: {valid}")
@@ -63,6 +63,11 @@ def check_settings(settings: DictConfig) -> None:
         value = OmegaConf.select(settings, key)
         if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
             raise EvaluationError(f"{key} must be a positive integer, got {value!r}")
+    for key in ("deterministic", "gif.enabled"):
+        if not isinstance(OmegaConf.select(settings, key), bool):
+            raise EvaluationError(f"{key} must be true or false, got {OmegaConf.select(settings, key)!r}")
+    if isinstance(settings.seed, bool) or not isinstance(settings.seed, int):
+        raise EvaluationError(f"seed must be an integer, got {settings.seed!r}")
     if settings.policy == "trained" and settings.run is None and settings.checkpoint is None:
         raise EvaluationError("give run=RUN_FOLDER or checkpoint=PATH (or policy=scripted task=NAME)")
     if settings.policy == "scripted" and str(settings.adapt.mode) != "off":
