@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from tensordict import TensorDict
 from tensordict.nn import NormalParamExtractor, TensorDictModule
 from torch import nn
-from torchrl.envs import RewardSum, TransformedEnv
+from torchrl.data import Binary, Bounded, Composite, Unbounded
+from torchrl.envs import EnvBase, RewardSum, TransformedEnv
 from torchrl.modules import IndependentNormal, ProbabilisticActor
 
 from ttt_mc.envs import make_env
@@ -110,3 +112,45 @@ def test_scripted_controller_through_run_episodes_gives_its_known_success():
     env.close()
     assert results.success[np.argsort(results.env_index, kind="stable")].tolist() == expected.tolist()
     assert results.success_rate >= 0.75, f"scripted FrankaReach success {results.success.tolist()}"
+
+
+class UnevenEpisodes(EnvBase):
+    """Two envs whose episodes last 2 and 4 steps; the observation counts the steps of the episode."""
+
+    def __init__(self):
+        super().__init__(batch_size=torch.Size([2]))
+        self.lengths = torch.tensor([2, 4])
+        self.observation_spec = Composite(
+            step=Unbounded((2, 1), dtype=torch.int64), success=Binary(1, (2, 1), dtype=torch.bool), shape=(2,)
+        )
+        self.action_spec = Bounded(-1.0, 1.0, (2, 1))
+        self.reward_spec = Unbounded((2, 1))
+        self.steps = torch.zeros(2, dtype=torch.int64)
+
+    def _reset(self, td=None):
+        mask = td["_reset"].reshape(2) if td is not None and "_reset" in td else torch.ones(2, dtype=torch.bool)
+        self.steps[mask] = 0
+        return TensorDict({"step": self.steps[:, None].clone(), "success": torch.zeros(2, 1, dtype=torch.bool)}, [2])
+
+    def _step(self, td):
+        self.steps += 1
+        done = (self.steps >= self.lengths)[:, None]
+        out = {"step": self.steps[:, None].clone(), "success": done.clone(), "reward": torch.ones(2, 1)}
+        return TensorDict({**out, "done": done, "terminated": done.clone()}, [2])
+
+    def _set_seed(self, seed):
+        pass
+
+
+def test_synchronous_rounds_show_the_adapter_only_running_episodes():
+    observed = []
+
+    class Recorder:
+        def observe(self, td):
+            observed.append(td["step"].squeeze(-1).tolist())
+
+    env = UnevenEpisodes()
+    results = run_episodes(env, lambda td: td.set("action", torch.zeros(2, 1)), 2, adapter=Recorder(), synchronous=True)
+    assert observed == [[0, 0], [1, 1], [2], [3]], "env 0 idles after its 2 steps; its rows are left out"
+    assert results.lengths[np.argsort(results.env_index)].tolist() == [2, 4]
+    assert results.returns[np.argsort(results.env_index)].tolist() == [2.0, 4.0], "idle steps earn nothing"

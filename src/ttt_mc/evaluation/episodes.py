@@ -6,8 +6,8 @@ short episodes (e.g. ones cut short by an arm contact) and bias the success rate
 
 ``policy(td)`` writes ``td["action"]`` (a TensorDict module such as the training's rollout policy, or any
 callable). A stateful policy (e.g. :class:`ScriptedPolicy`) and the ``adapter`` may define
-``episode_start(env_ids)``; the ``adapter`` also gets ``observe(td)`` with each observation before the policy acts
-on it (deployment-time TTT reads the frames there).
+``episode_start(env_ids)``; the ``adapter`` also gets ``observe(td)`` with each observation of the running episodes
+before the policy acts on it (deployment-time TTT reads the frames there).
 """
 
 from __future__ import annotations
@@ -158,8 +158,8 @@ def run_episodes(
     start(np.arange(num_envs))
     with set_exploration_type(exploration):
         while (counted < quotas).any():
-            if adapter is not None:
-                adapter.observe(td)
+            if adapter is not None:  # the rows of running episodes (a synchronous round's finished envs idle)
+                adapter.observe(td[torch.as_tensor(~finished_round)] if finished_round.any() else td)
             with torch.no_grad():
                 td = policy(td)
             td, next_td = env.step_and_maybe_reset(td) if not synchronous else (env.step(td), None)
