@@ -7,6 +7,7 @@ from collections.abc import Mapping
 import torch
 
 from ttt_mc.envs.pixmc_env import PixMCEnv
+from ttt_mc.envs.shifts import SCENE_SHIFTS
 from ttt_mc.envs.tasks import TASKS
 
 ENV_OPTIONS = ("episode_length",)  # options handled by the env itself; tasks add their own (TaskSpec.options)
@@ -14,7 +15,7 @@ ENV_OPTIONS = ("episode_length",)  # options handled by the env itself; tasks ad
 
 def option_names(name: str) -> list[str]:
     """The ``**options`` that ``make_env`` accepts for task ``name``."""
-    return sorted({*ENV_OPTIONS, *TASKS[name].options})
+    return sorted({*ENV_OPTIONS, *SCENE_SHIFTS, *TASKS[name].options})
 
 
 def make_env(
@@ -33,7 +34,8 @@ def make_env(
 
     ``num_workers > 1`` renders across that many processes (one core each); physics stays in this process.
     ``reward_scales`` overrides any subset of the task's reward scales (``env.task.reward_scales`` lists them).
-    ``options``: ``episode_length`` (int, default the spec's) or a task-specific option of that task.
+    ``options``: ``episode_length`` (int, default the spec's), a scene shift of ``shifts.SCENE_SHIFTS`` (any task)
+    or a task-specific option of that task.
     """
     if name not in TASKS:
         raise ValueError(f"unknown task {name!r}; valid names: {sorted(TASKS)}")
@@ -45,6 +47,8 @@ def make_env(
     for key, value in options.items():
         if key in task.options:
             task = task.options[key](task, value)
+        elif key in SCENE_SHIFTS:
+            task = SCENE_SHIFTS[key](task, value)
         elif key in ENV_OPTIONS:
             env_options[key] = value
         else:

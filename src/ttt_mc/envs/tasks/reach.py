@@ -22,6 +22,7 @@ from ttt_mc.envs.assets.franka import add_franka
 from ttt_mc.envs.assets.kuka import add_kuka
 from ttt_mc.envs.assets.scene import add_goal, add_table
 from ttt_mc.envs.robot import RobotDescription
+from ttt_mc.envs.shifts import reach_options
 from ttt_mc.envs.sim import BatchSim
 from ttt_mc.envs.tasks.base import TaskSpec, action_penalty, grasp_midpoint, uniform_around
 
@@ -80,6 +81,7 @@ def reach_task(robot: ReachRobot) -> TaskSpec:
         reward_scales=dict(robot.reward_scales),
         success=lambda sim: goal_dist(sim) <= BONUS_RADIUS,
         task_state=task_state,
+        options=reach_options(robot.goal_init, GOAL_DELTA),
     )
 
 
