@@ -28,6 +28,11 @@ ppo:                  # PixMC / MVP defaults (spec section 3)
   timeout_is_terminal: true   # PixMC does not bootstrap on timeouts
   success_window: 200         # success rate over the last N finished episodes
 
+eval:                 # deterministic evaluation (mean action) on a separate env, re-seeded each time
+  every: 20           # iterations between evaluations (and after the last); 0: never
+  episodes: 16        # episodes per evaluation, run in parallel on min(episodes, scale.num_envs) envs
+logger: csv           # csv | tensorboard | wandb | none: TorchRL logger under <run>/logs (metrics.csv always)
+
 hydra:
   run:
     dir: ${resume_or:${resume},runs/${task.name}_${method.name}_${now:%Y%m%d-%H%M%S}}  # a resumed run stays in its folder

@@ -23,6 +23,7 @@ TINY = [
     "ppo.epochs=2",
     "ppo.minibatches=2",
     "progress=false",
+    "eval.every=0",
 ]
 
 
@@ -138,7 +139,9 @@ def test_task_variant_overrides_reach_the_scene(task):
 
     cfg = tiny_cfg("oracle", f"task={task}", "task.distractor=color", "task.object=mug")
     assert task_options(cfg.task) == {"distractor": "color", "object": "mug"}
-    env = build_env(cfg)
+    env = build_env(
+        task, num_envs=1, image_size=32, pixels=False, seed=0, num_workers=1, options=task_options(cfg.task)
+    )
     bodies = {env.base_env.model.body(i).name for i in range(env.base_env.model.nbody)}
     env.close()
     assert any("distractor" in name for name in bodies), sorted(bodies)

@@ -187,6 +187,31 @@ class PixMCEnv(EnvBase):
     def _column(self, values: np.ndarray, dtype: torch.dtype) -> torch.Tensor:
         return torch.as_tensor(values, device=self.device).to(dtype).reshape(self.num_envs, 1)
 
+    # --- exact resume -------------------------------------------------------------------------------------
+    def get_state(self) -> dict:
+        """Physics, drive targets, episode counters and the reset-noise generator, as plain arrays.
+
+        Taken between steps; with :meth:`set_state` an env continues as if it had never stopped (the
+        observation it returned last is the caller's to keep, e.g. the collector's carried tensordict).
+        """
+        return {
+            "sim": self.sim.get_state(),
+            "targets": self._targets.copy(),
+            "progress": self._progress.copy(),
+            "success_count": self._success_count.copy(),
+            "rng": self._rng.bit_generator.state,
+        }
+
+    def set_state(self, state: dict) -> None:
+        """Restore :meth:`get_state`; the renderer re-draws every env from the restored physics."""
+        self.sim.set_state(state["sim"])
+        self._targets = state["targets"].copy()
+        self._progress = state["progress"].copy()
+        self._success_count = state["success_count"].copy()
+        self._rng.bit_generator.state = state["rng"]
+        if self._renderer is not None:
+            self._renderer.render(self.sim.render_state(), np.arange(self.num_envs))
+
     # --- extras ---------------------------------------------------------------------------------------------
     def render_camera(self, name: str = "overview", size: int = 224, env_index: int = 0) -> np.ndarray:
         """(size, size, 3) uint8 picture of env ``env_index`` from camera ``name`` (galleries, debugging)."""

@@ -120,6 +120,18 @@ class BatchSim:
         """Recompute derived quantities of envs ``ids`` after their state was written (resets)."""
         self.batch.forward(ids=[int(i) for i in ids], stage=mujoco.mjtStage.mjSTAGE_VEL)
 
+    def get_state(self) -> np.ndarray:
+        """A copy of every env's full integration state (mjSTATE_INTEGRATION rows: time, qpos, qvel, act,
+        warm start, ctrl, mocap poses, ...), from which stepping continues bit for bit."""
+        return self.batch.state.copy()
+
+    def set_state(self, state: np.ndarray) -> None:
+        """Load rows saved by :meth:`get_state` and recompute the derived quantities of every env."""
+        if state.shape != self.batch.state.shape:
+            raise ValueError(f"sim state of shape {state.shape} does not fit this batch {self.batch.state.shape}")
+        self.batch.state[:] = state
+        self.forward(np.arange(self.num_envs))
+
     def render_state(self) -> np.ndarray:
         """(N, nq + 7 nmocap) rows: everything a renderer needs to reproduce each env's picture."""
         n = self.num_envs

@@ -1,4 +1,4 @@
-"""Build the environment, the TensorDict policy modules, the PPO loss and the TTT hook from a config.
+"""Small builders with explicit arguments (TorchRL sota-implementations style): env, policy, loss, buffer, hook.
 
 Keys written into every collected batch:
 ``cls_feature`` (pixel methods: the encoder's pre-norm CLS token, computed once per step and cached),
@@ -8,16 +8,21 @@ Keys written into every collected batch:
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import torch
-from omegaconf import DictConfig
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.data.replay_buffers.samplers import SamplerWithoutReplacement
 from torchrl.envs import EnvBase, RewardSum, TransformedEnv
 from torchrl.modules import ActorValueOperator, IndependentNormal, ProbabilisticActor, ValueOperator
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
+from torchrl.record.loggers import Logger, get_logger
 
 from ttt_mc.envs import make_env
 from ttt_mc.models import MaskedAutoencoderViT, build_mae
@@ -29,26 +34,36 @@ from ttt_mc.models.policy import (
     ValueHead,
 )
 from ttt_mc.pretrain import warmup_decoder
+from ttt_mc.ttt import TTTHook
 
 # Task-config keys that describe training, not the scene; every other non-null key is an env option.
 TASK_TRAINING_KEYS = ("name", "iterations", "lr_state", "lr_pixels")
 
 
-def task_options(task_cfg: DictConfig) -> dict:
+def task_options(task_cfg: Mapping) -> dict:
     """Scene options of a task config (e.g. ``distractor``, ``object``), without the null ones."""
     return {k: v for k, v in task_cfg.items() if k not in TASK_TRAINING_KEYS and v is not None}
 
 
-def build_env(cfg: DictConfig) -> TransformedEnv:
+def build_env(
+    task: str,
+    *,
+    num_envs: int,
+    image_size: int,
+    pixels: bool,
+    seed: int,
+    num_workers: int,
+    options: dict | None = None,
+) -> TransformedEnv:
     """The batched PixMC task on the CPU, with a per-episode return (``episode_reward``)."""
     env = make_env(
-        cfg.task.name,
-        num_envs=cfg.scale.num_envs,
-        image_size=cfg.scale.image_size,
-        pixels=cfg.method.pixels,
-        seed=cfg.seed,
-        num_workers=cfg.scale.num_workers,
-        **task_options(cfg.task),
+        task,
+        num_envs=num_envs,
+        image_size=image_size,
+        pixels=pixels,
+        seed=seed,
+        num_workers=num_workers,
+        **(options or {}),
     )
     return TransformedEnv(env, RewardSum())
 
@@ -71,9 +86,9 @@ class PolicyModules:
     mae: MaskedAutoencoderViT | None
 
 
-def build_mae_for(cfg: DictConfig) -> MaskedAutoencoderViT:
-    """The encoder-decoder of ``cfg.encoder`` at the wrist-camera resolution."""
-    return build_mae(cfg.encoder.name, checkpoint=cfg.encoder.checkpoint, img_size=cfg.scale.image_size)
+def build_mae_for(encoder: str, checkpoint: str | None, image_size: int) -> MaskedAutoencoderViT:
+    """The encoder-decoder ``encoder`` (a size name) from ``checkpoint`` at the wrist-camera resolution."""
+    return build_mae(encoder, checkpoint=checkpoint, img_size=image_size)
 
 
 def random_action_frames(env: EnvBase, count: int) -> torch.Tensor:
@@ -88,49 +103,51 @@ def random_action_frames(env: EnvBase, count: int) -> torch.Tensor:
     return pixels.reshape(-1, *pixels.shape[-3:])[:count]
 
 
-def warm_up_decoder_if_missing(cfg: DictConfig, mae: MaskedAutoencoderViT, env: EnvBase) -> list[float]:
+def warm_up_decoder_if_missing(
+    mae: MaskedAutoencoderViT, env: EnvBase, *, frames: int, steps: int, autocast: bool
+) -> list[float]:
     """TTT needs a decoder that reconstructs; an encoder-only checkpoint gets one trained on task frames.
 
-    The frames come from a random-action rollout of ``env``; the encoder stays frozen (``warmup_decoder``
+    The ``frames`` come from a random-action rollout of ``env``; the encoder stays frozen (``warmup_decoder``
     warns that it runs). Returns the warm-up losses (empty when the checkpoint had a decoder).
     """
     info = getattr(mae, "checkpoint_info", None)
-    ttt = cfg.method.ttt
-    if info is None or info.has_decoder or ttt is None or not ttt.enabled:
+    if info is None or info.has_decoder:
         return []
-    frames = random_action_frames(env, ttt.decoder_warmup_frames)
-    return warmup_decoder(mae, frames, ttt.decoder_warmup_steps, bf16=cfg.autocast)
+    return warmup_decoder(mae, random_action_frames(env, frames), steps, bf16=autocast)
 
 
 def build_policy(
-    cfg: DictConfig, env: EnvBase, device: torch.device, mae: MaskedAutoencoderViT | None
+    env: EnvBase,
+    mae: MaskedAutoencoderViT | None,
+    *,
+    embed_dim: int,
+    hidden_sizes: Sequence[int],
+    init_log_std: float,
+    autocast: bool,
+    device: torch.device,
 ) -> PolicyModules:
-    """Actor-critic for ``cfg.method``: pixels + proprio through ``mae.encoder``, or the oracle state directly."""
-    ppo = cfg.ppo
+    """Actor-critic: pixels + proprio through ``mae.encoder`` when ``mae`` is given, else the oracle state."""
     action_dim = env.action_spec.shape[-1]
-    if cfg.method.pixels:
-        if mae is None:
-            raise ValueError(f"method {cfg.method.name!r} uses pixels and needs an encoder (mae=None given)")
+    if mae is not None:
         feature_extractor = TensorDictModule(
-            FrozenFeatureExtractor(mae.encoder, autocast=cfg.autocast),
-            in_keys=["pixels"],
-            out_keys=["cls_feature"],
+            FrozenFeatureExtractor(mae.encoder, autocast=autocast), in_keys=["pixels"], out_keys=["cls_feature"]
         )
         proprio_dim = env.observation_spec["proprio"].shape[-1]
         common = TensorDictSequential(
-            TensorDictModule(ImageProjector(mae.encoder.norm, ppo.embed_dim), ["cls_feature"], ["image_embedding"]),
-            TensorDictModule(JointEmbedder(proprio_dim, ppo.embed_dim), ["proprio"], ["joint_embedding"]),
+            TensorDictModule(ImageProjector(mae.encoder.norm, embed_dim), ["cls_feature"], ["image_embedding"]),
+            TensorDictModule(JointEmbedder(proprio_dim, embed_dim), ["proprio"], ["joint_embedding"]),
             TensorDictModule(ConcatEmbeddings(), ["image_embedding", "joint_embedding"], ["embedding"]),
         )
-        embed_dim = 2 * ppo.embed_dim
+        head_dim = 2 * embed_dim
     else:
         feature_extractor = None
         common = TensorDictModule(nn.Identity(), in_keys=["state"], out_keys=["embedding"])
-        embed_dim = env.observation_spec["state"].shape[-1]
+        head_dim = env.observation_spec["state"].shape[-1]
 
     policy_head = ProbabilisticActor(
         TensorDictModule(
-            GaussianActorHead(embed_dim, action_dim, ppo.hidden_sizes, ppo.init_log_std),
+            GaussianActorHead(head_dim, action_dim, hidden_sizes, init_log_std),
             in_keys=["embedding"],
             out_keys=["loc", "scale"],
         ),
@@ -138,7 +155,7 @@ def build_policy(
         distribution_class=IndependentNormal,
         return_log_prob=True,
     )
-    value_head = ValueOperator(ValueHead(embed_dim, ppo.hidden_sizes), in_keys=["embedding"])
+    value_head = ValueOperator(ValueHead(head_dim, hidden_sizes), in_keys=["embedding"])
     actor_critic = ActorValueOperator(common, policy_head, value_head).to(device)
     actor = actor_critic.get_policy_operator()
     critic = actor_critic.get_value_operator()
@@ -146,18 +163,94 @@ def build_policy(
     return PolicyModules(actor, critic, rollout, feature_extractor, mae)
 
 
-def build_loss(cfg: DictConfig, policy: PolicyModules) -> tuple[ClipPPOLoss, GAE]:
-    """ClipPPOLoss with PixMC's settings (no entropy, unclipped L2 value loss x2) and its GAE estimator."""
-    ppo = cfg.ppo
+def build_loss(
+    policy: PolicyModules,
+    *,
+    clip_epsilon: float,
+    entropy_coeff: float,
+    value_coeff: float,
+    gamma: float,
+    gae_lambda: float,
+) -> tuple[ClipPPOLoss, GAE]:
+    """ClipPPOLoss (PixMC: no entropy bonus, unclipped L2 value loss x ``value_coeff``) and its GAE estimator.
+
+    The loss also reports the diagnostics CleanRL logs: ``kl_approx``, ``clip_fraction``, ``entropy`` and
+    ``explained_variance``.
+    """
     loss = ClipPPOLoss(
         actor_network=policy.actor,
         critic_network=policy.critic,
-        clip_epsilon=ppo.clip_epsilon,
-        entropy_bonus=ppo.entropy_coeff > 0,
-        entropy_coeff=ppo.entropy_coeff if ppo.entropy_coeff > 0 else None,
-        critic_coeff=ppo.value_coeff,
+        clip_epsilon=clip_epsilon,
+        entropy_bonus=True,  # computes "entropy" for the logs; it adds to the loss only when entropy_coeff > 0
+        entropy_coeff=entropy_coeff,
+        critic_coeff=value_coeff,
         loss_critic_type="l2",
         normalize_advantage=False,  # normalised over the whole batch instead, as MVP does
+        log_explained_variance=True,
     )
-    gae = GAE(gamma=ppo.gamma, lmbda=ppo.gae_lambda, value_network=policy.critic, average_gae=False)
+    gae = GAE(gamma=gamma, lmbda=gae_lambda, value_network=policy.critic, average_gae=False)
     return loss, gae
+
+
+def build_buffer(frames_per_batch: int, minibatches: int, device: torch.device) -> TensorDictReplayBuffer:
+    """One iteration's batch, read back in ``minibatches`` sequential minibatches (MVP's sampler)."""
+    return TensorDictReplayBuffer(
+        storage=LazyTensorStorage(frames_per_batch, device=device),
+        sampler=SamplerWithoutReplacement(shuffle=False),
+        batch_size=frames_per_batch // minibatches,
+    )
+
+
+def build_ttt_hook(
+    mae: MaskedAutoencoderViT, buffer: TensorDictReplayBuffer, ttt: Mapping, *, autocast: bool
+) -> TTTHook:
+    """The TTT hook with the method's settings (``every_k``, ``steps``, ``batch_size``, ``mask_ratio``, ...)."""
+    return TTTHook(
+        mae,
+        buffer,
+        every_k=ttt["every_k"],
+        steps=ttt["steps"],
+        batch_size=ttt["batch_size"],
+        mask_ratio=ttt["mask_ratio"],
+        optimizer=ttt["optimizer"],
+        lr=ttt["lr"],
+        autocast=autocast,
+    )
+
+
+def build_collector(
+    env: EnvBase, policy: TensorDictModule, *, frames_per_batch: int, device: torch.device, total_frames: int = -1
+) -> Collector:
+    """TorchRL's single-process collector: physics and rendering on the CPU, the policy on ``device``.
+
+    ``total_frames=-1``: endless; the loop decides when to stop (a resumed run continues the same iterator).
+    """
+    return Collector(
+        env,
+        policy,
+        frames_per_batch=frames_per_batch,
+        total_frames=total_frames,
+        device=device,
+        env_device="cpu",
+        storing_device=device,
+        auto_register_policy_transforms=False,
+    )
+
+
+LOGGERS = ("csv", "tensorboard", "wandb", "none")
+
+
+def build_logger(kind: str, run_root: Path, *, state: Mapping | None = None) -> Logger | None:
+    """A TorchRL logger writing under ``run_root/logs`` (``none``: metrics.csv only); ``state`` resumes one.
+
+    The logger gets the same numbers as ``metrics.csv``, which stays the run's tidy table.
+
+    TensorBoard and W&B need the optional extras (``pip install "ttt-mc[tensorboard]"`` or ``[wandb]``).
+    """
+    if kind not in LOGGERS:
+        raise ValueError(f"logger={kind!r}; expected one of {LOGGERS}")
+    if kind == "none":
+        return None
+    if kind == "wandb":
+        return get_logger(kind, logger_name=str(run_root / "logs"), experiment_name=run_root.name, state_dict=state)
+    return get_logger(kind, logger_name=str(run_root), experiment_name="logs", state_dict=state)

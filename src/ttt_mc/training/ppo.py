@@ -2,16 +2,18 @@
 
 One iteration: collect ``num_envs x horizon`` steps with TorchRL's ``Collector`` (the ViT runs once per step and
 its CLS feature is cached in the batch) -> GAE once -> ``epochs x minibatches`` ClipPPOLoss steps with PixMC's
-cosine learning rate -> the TTT hook (every K iterations, encoder-only masked reconstruction on the pixels of
-the replay buffer) -> metrics, checkpoint. The defaults are PixMC's (spec section 3); see ``conf/config.yaml``.
+cosine learning rate (:func:`ppo_update`) -> the TTT hook (every K iterations, encoder-only masked
+reconstruction on the pixels of the replay buffer) -> every ``eval.every`` iterations a deterministic
+evaluation on a separate env -> metrics row, checkpoint (:class:`TrainState`). The defaults are PixMC's (spec
+section 3); see ``conf/config.yaml``.
 """
 
 from __future__ import annotations
 
 import math
 import random
-import time
-from collections import deque
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -19,21 +21,39 @@ import torch
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
+from torchrl._utils import timeit
 from torchrl.collectors import Collector
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from torchrl.data.replay_buffers.samplers import SamplerWithoutReplacement
+from torchrl.data import TensorDictReplayBuffer
+from torchrl.envs import EnvBase, TransformedEnv
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
 from tqdm import tqdm
 
+from ttt_mc.evaluation.episodes import run_episodes
+from ttt_mc.models import MaskedAutoencoderViT
 from ttt_mc.training.builders import (
+    PolicyModules,
+    build_buffer,
+    build_collector,
     build_env,
+    build_logger,
     build_loss,
     build_mae_for,
     build_policy,
+    build_ttt_hook,
+    task_options,
     warm_up_decoder_if_missing,
 )
 from ttt_mc.training.config import resolve_device, total_iterations, validate_config
+from ttt_mc.training.interrupt import StopOnSignal, TrainingInterrupted
+from ttt_mc.training.metrics import iteration_row, log_row, progress_postfix
 from ttt_mc.training.run_dir import RunDir
+from ttt_mc.training.state import TrainState
 from ttt_mc.ttt import TTTHook
+
+EVAL_SEED_OFFSET = 1_000_003  # the evaluation env's episodes never repeat the training env's
+TIMED_PHASES = ("collect_s", "update_s", "ttt_s", "eval_s")
+PPO_STATS = ("loss_objective", "loss_critic", "kl_approx", "clip_fraction", "entropy", "explained_variance")
 
 
 class TrainingDiverged(RuntimeError):
@@ -72,197 +92,249 @@ def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
+def compute_advantages(
+    batch: TensorDictBase, gae: GAE, extractor: TensorDictModule | None, *, timeout_is_terminal: bool
+) -> TensorDictBase:
+    """GAE once per iteration on the [N, T] batch, normalised; returns the batch without next-step pixels."""
+    if timeout_is_terminal:  # PixMC does not bootstrap on timeouts
+        batch["next", "terminated"] = batch["next", "done"].clone()
+    if extractor is not None:
+        add_next_features(batch, extractor)
+        batch = batch.exclude(("next", "pixels"))
+    with torch.no_grad():
+        gae(batch)
+    normalize_advantage(batch)
+    return batch
+
+
+def ppo_update(
+    buffer: TensorDictReplayBuffer,
+    loss_module: ClipPPOLoss,
+    optimizer: torch.optim.Optimizer,
+    *,
+    epochs: int,
+    lr_at: Callable[[int], float],
+    max_grad_norm: float,
+    iteration: int,
+) -> dict[str, float]:
+    """``epochs`` passes of clipped-PPO steps over the minibatches of ``buffer``; means of losses and diagnostics.
+
+    ``lr_at(epoch)`` is the learning rate of each epoch. A non-finite loss raises :class:`TrainingDiverged`
+    before the optimizer takes the step, so the parameters stay finite.
+    """
+    sums = dict.fromkeys(PPO_STATS, 0.0)
+    steps = 0
+    for epoch in range(epochs):
+        lr = lr_at(epoch)
+        for group in optimizer.param_groups:
+            group["lr"] = lr
+        for minibatch in buffer:
+            losses = loss_module(minibatch)
+            loss = losses["loss_objective"] + losses["loss_critic"] + losses["loss_entropy"]
+            if not torch.isfinite(loss):
+                raise TrainingDiverged(
+                    f"non-finite PPO loss ({loss.item()}) at iteration {iteration}, epoch {epoch + 1}; "
+                    "training stopped, the last good checkpoint is kept"
+                )
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(loss_module.parameters(), max_grad_norm)
+            optimizer.step()
+            for name in PPO_STATS:
+                sums[name] += losses[name].detach().float().mean().item()
+            steps += 1
+    return {**{name: total / steps for name, total in sums.items()}, "lr": lr}
+
+
+def evaluate_policy(env: EnvBase, policy: TensorDictModule, *, episodes: int, seed: int) -> dict[str, float]:
+    """Mean-action episodes on ``env``, re-seeded each time (the same starts at every evaluation).
+
+    Runs under a forked torch generator, so evaluating does not change the training run's random stream.
+    """
+    with torch.random.fork_rng(devices=[]):
+        env.set_seed(seed)
+        results = run_episodes(env, policy, episodes, deterministic=True)
+    return {"eval_success_rate": results.success_rate, "eval_return": results.mean_return}
+
+
+@dataclass
+class Training:
+    """What one run is made of, built from the config by :func:`build_training`."""
+
+    env: TransformedEnv
+    eval_env: TransformedEnv | None
+    mae: MaskedAutoencoderViT | None
+    policy: PolicyModules
+    loss_module: ClipPPOLoss
+    gae: GAE
+    optimizer: torch.optim.Optimizer
+    lr0: float
+    buffer: TensorDictReplayBuffer
+    ttt: TTTHook | None
+    collector: Collector
+
+    def close(self) -> None:
+        self.collector.shutdown()
+        if self.eval_env is not None:
+            self.eval_env.close()
+
+
+def build_training(cfg: DictConfig, device: torch.device, *, fresh: bool) -> Training:
+    """The config read once, into the explicit arguments of the builders; models first, so a bad encoder name
+    or checkpoint fails before any environment starts. ``fresh``: a new run (decoder warm-up if needed)."""
+    ppo, ttt_cfg, pixels = cfg.ppo, cfg.method.ttt, cfg.method.pixels
+    use_ttt = ttt_cfg is not None and ttt_cfg.enabled
+    mae = build_mae_for(cfg.encoder.name, cfg.encoder.checkpoint, cfg.scale.image_size).to(device) if pixels else None
+
+    def env_for(num_envs: int, seed: int) -> TransformedEnv:
+        return build_env(
+            cfg.task.name,
+            num_envs=num_envs,
+            image_size=cfg.scale.image_size,
+            pixels=pixels,
+            seed=seed,
+            num_workers=cfg.scale.num_workers,
+            options=task_options(cfg.task),
+        )
+
+    env = env_for(cfg.scale.num_envs, cfg.seed)
+    if use_ttt and fresh:
+        warm_up_decoder_if_missing(
+            mae, env, frames=ttt_cfg.decoder_warmup_frames, steps=ttt_cfg.decoder_warmup_steps, autocast=cfg.autocast
+        )
+    policy = build_policy(
+        env,
+        mae,
+        embed_dim=ppo.embed_dim,
+        hidden_sizes=ppo.hidden_sizes,
+        init_log_std=ppo.init_log_std,
+        autocast=cfg.autocast,
+        device=device,
+    )
+    loss_module, gae = build_loss(
+        policy,
+        clip_epsilon=ppo.clip_epsilon,
+        entropy_coeff=ppo.entropy_coeff,
+        value_coeff=ppo.value_coeff,
+        gamma=ppo.gamma,
+        gae_lambda=ppo.gae_lambda,
+    )
+    lr0 = cfg.task.lr_pixels if pixels else cfg.task.lr_state
+    frames_per_batch = cfg.scale.num_envs * cfg.scale.horizon
+    buffer = build_buffer(frames_per_batch, ppo.minibatches, device)
+    return Training(
+        env=env,
+        eval_env=env_for(min(cfg.eval.episodes, cfg.scale.num_envs), cfg.seed + EVAL_SEED_OFFSET)
+        if cfg.eval.every
+        else None,
+        mae=mae,
+        policy=policy,
+        loss_module=loss_module,
+        gae=gae,
+        optimizer=torch.optim.Adam(loss_module.parameters(), lr=lr0),
+        lr0=lr0,
+        buffer=buffer,
+        ttt=build_ttt_hook(mae, buffer, ttt_cfg, autocast=cfg.autocast) if use_ttt else None,
+        collector=build_collector(env, policy.rollout_policy, frames_per_batch=frames_per_batch, device=device),
+    )
+
+
+def train_iteration(t: Training, cfg: DictConfig, state: TrainState, batches: Iterator, iterations: int) -> dict:
+    """Collect, update, adapt (TTT), maybe evaluate: one iteration; returns its metrics row."""
+    ppo = cfg.ppo
+
+    def lr_at(epoch: int) -> float:
+        if ppo.lr_schedule != "cos":
+            return t.lr0
+        return cosine_lr(t.lr0, state.iteration + epoch / ppo.epochs, iterations)
+
+    timeit.erase()
+    with timeit("collect_s"):
+        batch = next(batches)
+        state.episodes.record(batch)
+    with timeit("update_s"):
+        extractor = t.policy.feature_extractor
+        batch = compute_advantages(batch, t.gae, extractor, timeout_is_terminal=ppo.timeout_is_terminal)
+        t.buffer.extend(batch.transpose(0, 1).reshape(-1))  # time-major, as MVP flattens its storage
+        update = ppo_update(
+            t.buffer,
+            t.loss_module,
+            t.optimizer,
+            epochs=ppo.epochs,
+            lr_at=lr_at,
+            max_grad_norm=ppo.max_grad_norm,
+            iteration=state.iteration + 1,
+        )
+    with timeit("ttt_s"):
+        if t.ttt is not None:
+            t.ttt()
+        t.collector.update_policy_weights_()
+    state.iteration += 1
+    state.frames += batch.numel()
+    evaluation = {}
+    if t.eval_env is not None and (state.iteration % cfg.eval.every == 0 or state.iteration == iterations):
+        with timeit("eval_s"):
+            seed = cfg.seed + EVAL_SEED_OFFSET
+            evaluation = evaluate_policy(t.eval_env, t.policy.rollout_policy, episodes=cfg.eval.episodes, seed=seed)
+    totals = timeit.todict(percall=False)
+    timings = {name: totals.get(name, 0.0) for name in TIMED_PHASES}
+    state.elapsed += sum(timings.values())
+    return iteration_row(
+        iteration=state.iteration,
+        frames=state.frames,
+        elapsed=state.elapsed,
+        timings=timings,
+        batch=batch,
+        episodes=state.episodes,
+        ppo=update,
+        ttt_loss=None if t.ttt is None else t.ttt.last_loss,
+        evaluation=evaluation,
+    )
+
+
 def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
-    """Train ``cfg.method`` on ``cfg.task``; write config, metrics, checkpoints and curves into ``run_dir``."""
+    """Train ``cfg.method`` on ``cfg.task``; write config, metrics, checkpoints and curves into ``run_dir``.
+
+    ``cfg.resume``: continue the run whose checkpoint is in ``run_dir``, exactly where it stopped. SIGINT or
+    SIGTERM stop after the iteration in progress, checkpoint it and raise :class:`TrainingInterrupted`.
+    """
     validate_config(cfg)
-    run = RunDir(run_dir)
-    device = resolve_device(cfg.device)
+    run, device, iterations = RunDir(run_dir), resolve_device(cfg.device), total_iterations(cfg)
+    saved = run.load_checkpoint() if cfg.resume else None
     if cfg.scale.threads:
         torch.set_num_threads(int(cfg.scale.threads))
     seed_everything(cfg.seed)
-
-    # ---- models first: a bad encoder name or checkpoint fails before any environment starts ----
-    mae = build_mae_for(cfg).to(device) if cfg.method.pixels else None
-    env = build_env(cfg)
-    if mae is not None and not cfg.resume:
-        warm_up_decoder_if_missing(cfg, mae, env)
-    policy = build_policy(cfg, env, device, mae)
-    loss_module, gae = build_loss(cfg, policy)
-    lr0 = cfg.task.lr_pixels if cfg.method.pixels else cfg.task.lr_state
-    optimizer = torch.optim.Adam(loss_module.parameters(), lr=lr0)
-
-    iterations = total_iterations(cfg)
-    frames_per_batch = cfg.scale.num_envs * cfg.scale.horizon
-    buffer = TensorDictReplayBuffer(
-        storage=LazyTensorStorage(frames_per_batch, device=device),
-        sampler=SamplerWithoutReplacement(shuffle=False),  # MVP's 'sequential' minibatches
-        batch_size=frames_per_batch // cfg.ppo.minibatches,
-    )
-    ttt_cfg = cfg.method.ttt
-    ttt = None
-    if ttt_cfg is not None and ttt_cfg.enabled:
-        ttt = TTTHook(
-            mae,
-            buffer,
-            every_k=ttt_cfg.every_k,
-            steps=ttt_cfg.steps,
-            batch_size=ttt_cfg.batch_size,
-            mask_ratio=ttt_cfg.mask_ratio,
-            optimizer=ttt_cfg.optimizer,
-            lr=ttt_cfg.lr,
-            autocast=cfg.autocast,
-        )
-
-    # ---- state that a checkpoint carries ----
-    start_iteration, frames, elapsed = 0, 0, 0.0
-    rows: list[dict] = []
-    successes: deque[float] = deque(maxlen=cfg.ppo.success_window)
-    returns: deque[float] = deque(maxlen=cfg.ppo.success_window)
-    if cfg.resume:
-        state = run.load_checkpoint()
-        policy.actor.load_state_dict(state["actor"])
-        policy.critic.load_state_dict(state["critic"])
-        optimizer.load_state_dict(state["optimizer"])
-        if mae is not None:
-            mae.load_state_dict(state["mae"])
-        if ttt is not None:
-            ttt.load_state_dict(state["ttt"])
-        start_iteration, frames, elapsed = state["iteration"], state["frames"], state["elapsed"]
-        rows, successes, returns = (
-            state["rows"],
-            deque(state["successes"], successes.maxlen),
-            deque(state["returns"], returns.maxlen),
-        )
-        torch.set_rng_state(state["torch_rng"])
-    else:
+    t = build_training(cfg, device, fresh=saved is None)
+    logger = build_logger(cfg.logger, run.root, state=None if saved is None else saved.get("logger"))
+    modules = {"actor": t.policy.actor, "critic": t.policy.critic, "optimizer": t.optimizer, "mae": t.mae}
+    modules.update(ttt=t.ttt, logger=logger)
+    state = TrainState(modules, t.env.base_env, t.collector, success_window=cfg.ppo.success_window)
+    if saved is None:
         run.save_config(cfg)
-    if start_iteration >= iterations:
-        env.close()
-        return rows
-
-    def checkpoint(iteration: int) -> None:
-        run.save_checkpoint(
-            {
-                "iteration": iteration,
-                "frames": frames,
-                "elapsed": elapsed,
-                "actor": policy.actor.state_dict(),
-                "critic": policy.critic.state_dict(),
-                "optimizer": optimizer.state_dict(),
-                "mae": None if mae is None else mae.state_dict(),
-                "ttt": None if ttt is None else ttt.state_dict(),
-                "rows": rows,
-                "successes": list(successes),
-                "returns": list(returns),
-                "torch_rng": torch.get_rng_state(),
-            }
-        )
-
-    collector = Collector(
-        env,
-        policy.rollout_policy,
-        frames_per_batch=frames_per_batch,
-        total_frames=(iterations - start_iteration) * frames_per_batch,
-        device=device,
-        env_device="cpu",
-        storing_device=device,
-        auto_register_policy_transforms=False,
-    )
-    if ttt is not None:
-        ttt.on_update = collector.update_policy_weights_
-    progress = tqdm(
-        total=iterations * frames_per_batch,
-        initial=frames,
-        unit="frames",
-        disable=not cfg.progress,
-        desc=f"{cfg.task.name}/{cfg.method.name}",
-    )
-    tic = time.perf_counter()
+    else:
+        state.load_state_dict(saved)  # after the collector is built: building it draws random numbers
+    frames_per_batch = cfg.scale.num_envs * cfg.scale.horizon
+    progress = tqdm(total=iterations * frames_per_batch, initial=state.frames, unit="frames", disable=not cfg.progress)
+    progress.set_description(f"{cfg.task.name}/{cfg.method.name}")
     try:
-        for iteration, batch in enumerate(collector, start=start_iteration):
-            collected = time.perf_counter()
-            # ---- episode statistics (PixMC: success of the last 200 finished episodes) ----
-            done = batch["next", "done"].squeeze(-1)
-            successes.extend(batch["next", "success"][done].float().flatten().tolist())
-            returns.extend(batch["next", "episode_reward"][done].flatten().tolist())
-
-            # ---- advantages, once per iteration ----
-            if cfg.ppo.timeout_is_terminal:
-                batch["next", "terminated"] = batch["next", "done"].clone()
-            if policy.feature_extractor is not None:
-                add_next_features(batch, policy.feature_extractor)
-                batch = batch.exclude(("next", "pixels"))
-            with torch.no_grad():
-                gae(batch)
-            normalize_advantage(batch)
-            buffer.extend(batch.transpose(0, 1).reshape(-1))  # time-major, as MVP flattens its storage
-
-            # ---- PPO epochs ----
-            stats = {"loss_objective": 0.0, "loss_critic": 0.0}
-            for epoch in range(cfg.ppo.epochs):
-                lr = lr0
-                if cfg.ppo.lr_schedule == "cos":
-                    lr = cosine_lr(lr0, iteration + epoch / cfg.ppo.epochs, iterations)
-                for group in optimizer.param_groups:
-                    group["lr"] = lr
-                for minibatch in buffer:
-                    losses = loss_module(minibatch)
-                    loss = losses["loss_objective"] + losses["loss_critic"]
-                    if "loss_entropy" in losses:
-                        loss = loss + losses["loss_entropy"]
-                    if not torch.isfinite(loss):
-                        raise TrainingDiverged(
-                            f"non-finite PPO loss ({loss.item()}) at iteration {iteration + 1}, epoch {epoch + 1}; "
-                            f"training stopped, the last good checkpoint is kept at {run.checkpoint}"
-                        )
-                    optimizer.zero_grad(set_to_none=True)
-                    loss.backward()
-                    torch.nn.utils.clip_grad_norm_(loss_module.parameters(), cfg.ppo.max_grad_norm)
-                    optimizer.step()
-                    stats["loss_objective"] += losses["loss_objective"].item()
-                    stats["loss_critic"] += losses["loss_critic"].item()
-
-            # ---- test-time training of the encoder (every K iterations) ----
-            updated = time.perf_counter()
-            if ttt is not None:
-                ttt()
-            collector.update_policy_weights_()
-
-            # ---- bookkeeping ----
-            frames += frames_per_batch
-            now = time.perf_counter()
-            seconds = {"collect_s": collected - tic, "update_s": updated - collected, "ttt_s": now - updated}
-            elapsed += now - tic
-            tic = now
-            n_updates = cfg.ppo.epochs * cfg.ppo.minibatches
-            row = {
-                "iteration": iteration + 1,
-                "frames": frames,
-                "wall_time_s": round(elapsed, 3),
-                "fps": round(frames / max(elapsed, 1e-9), 1),
-                **{name: round(value, 3) for name, value in seconds.items()},
-                "reward_mean": batch["next", "reward"].mean().item(),
-                "episode_return": float(np.mean(returns)) if returns else float("nan"),
-                "success_rate": float(np.mean(successes)) if successes else 0.0,
-                "episodes": len(successes),
-                "loss_objective": stats["loss_objective"] / n_updates,
-                "loss_critic": stats["loss_critic"] / n_updates,
-                "lr": lr,
-                "ttt_loss": "" if ttt is None or ttt.last_loss is None else ttt.last_loss,
-            }
-            rows.append(row)
-            run.save_metrics(rows)
-            progress.update(frames_per_batch)
-            postfix = {"fps": row["fps"], "reward": f"{row['reward_mean']:.3f}"}
-            postfix["success"] = f"{100 * row['success_rate']:.0f}%"
-            if row["ttt_loss"] != "":
-                postfix["ttt_loss"] = f"{row['ttt_loss']:.3f}"
-            progress.set_postfix(postfix)
-            last = iteration + 1 == iterations
-            if last or (iteration + 1) % cfg.scale.checkpoint_every == 0:
-                checkpoint(iteration + 1)
-                run.save_curves(rows, f"{cfg.task.name} / {cfg.method.name}")
+        with StopOnSignal() as stop:
+            batches = iter(t.collector)
+            while state.iteration < iterations:
+                row = train_iteration(t, cfg, state, batches, iterations)
+                state.rows.append(row)
+                run.save_metrics(state.rows)
+                log_row(logger, row)
+                progress.update(frames_per_batch)
+                progress.set_postfix(progress_postfix(row))
+                last = state.iteration == iterations
+                if stop.received or last or state.iteration % cfg.scale.checkpoint_every == 0:
+                    run.save_checkpoint(state.state_dict())
+                    run.save_curves(state.rows, f"{cfg.task.name} / {cfg.method.name}")
+                if stop.received:
+                    raise TrainingInterrupted(stop.received, state.iteration, str(run.checkpoint))
     finally:
         progress.close()
-        collector.shutdown()
-    return rows
+        t.close()
+        if logger is not None:
+            logger.close()
+    return state.rows

@@ -1,0 +1,51 @@
+"""SIGINT / SIGTERM end a run at the next iteration boundary, with a checkpoint, instead of mid-update.
+
+The first signal is remembered and the loop stops after the iteration in progress (saving a checkpoint of it);
+a second one interrupts at once, as Python's default SIGINT handling would (workers are still stopped by the
+loop's ``finally``).
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from types import FrameType
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class TrainingInterrupted(RuntimeError):
+    """A run stopped by a signal; its last finished iteration is checkpointed. ``exit_code`` = 128 + signal."""
+
+    def __init__(self, signum: int, iteration: int, checkpoint: str) -> None:
+        name = signal.Signals(signum).name
+        super().__init__(
+            f"{name} received: stopped after iteration {iteration}; checkpoint {checkpoint} "
+            f"(continue with resume=<run folder>)"
+        )
+        self.signum = signum
+        self.exit_code = 128 + signum
+
+
+class StopOnSignal:
+    """Context manager: while active, SIGINT/SIGTERM set ``received`` (the signal number) instead of raising."""
+
+    def __init__(self) -> None:
+        self.received: int | None = None
+        self._previous: dict[int, object] = {}
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        if self.received is not None:  # a second signal: stop now
+            raise KeyboardInterrupt(signal.Signals(signum).name)
+        self.received = signum
+
+    def __enter__(self) -> StopOnSignal:
+        if threading.current_thread() is threading.main_thread():  # handlers can only be set there
+            for signum in STOP_SIGNALS:
+                self._previous[signum] = signal.signal(signum, self._handle)
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
+        self._previous.clear()
