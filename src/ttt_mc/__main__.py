@@ -6,6 +6,8 @@ with it (``scale.iterations=300``) are applied on top, group choices (``task=...
 
 from __future__ import annotations
 
+import sys
+
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
@@ -38,12 +40,16 @@ def resumed_config(cfg: DictConfig, overrides: list[str]) -> DictConfig:
 
 @hydra.main(config_path=str(config_dir()), config_name="config", version_base=None)
 def main(cfg: DictConfig) -> None:
-    from ttt_mc.training import train  # heavy imports after Hydra has parsed the command line
+    from ttt_mc.training import TrainingInterrupted, train  # heavy imports after Hydra has parsed the command line
 
     run_dir = HydraConfig.get().runtime.output_dir
     if cfg.resume:
         cfg, run_dir = resumed_config(cfg, list(HydraConfig.get().overrides.task)), cfg.resume
-    rows = train(cfg, run_dir)
+    try:
+        rows = train(cfg, run_dir)
+    except TrainingInterrupted as stopped:  # SIGINT/SIGTERM: checkpointed at the last finished iteration
+        print(stopped, file=sys.stderr)
+        sys.exit(stopped.exit_code)
     last = rows[-1] if rows else {}
     print(
         f"run folder: {run_dir}\n"

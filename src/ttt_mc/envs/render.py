@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing as mp
 import os
+import signal
 import weakref
 from multiprocessing import shared_memory
 
@@ -160,6 +161,8 @@ def _next_command(conn) -> str | None:
 def _worker_main(model, camera, size, shm_names, shapes, lo, hi, conn) -> None:
     """Worker loop: on 'render', draw the masked envs of [lo, hi) into the shared pixel buffer."""
     os.environ["LP_NUM_THREADS"] = "1"  # one llvmpipe thread: one core per worker
+    for signum in (signal.SIGINT, signal.SIGTERM):  # Ctrl-C / a job's SIGTERM reach the whole process group:
+        signal.signal(signum, signal.SIG_IGN)  # the parent finishes its iteration, then stops the workers
     shms = [shared_memory.SharedMemory(name=n) for n in shm_names]
     try:
         state, pixels, mask = (

@@ -24,7 +24,7 @@ from tensordict.nn import TensorDictModule
 from torchrl._utils import timeit
 from torchrl.collectors import Collector
 from torchrl.data import TensorDictReplayBuffer
-from torchrl.envs import EnvBase, TransformedEnv
+from torchrl.envs import TransformedEnv
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 from tqdm import tqdm
@@ -146,13 +146,14 @@ def ppo_update(
     return {**{name: total / steps for name, total in sums.items()}, "lr": lr}
 
 
-def evaluate_policy(env: EnvBase, policy: TensorDictModule, *, episodes: int, seed: int) -> dict[str, float]:
-    """Mean-action episodes on ``env``, re-seeded each time (the same starts at every evaluation).
+def evaluate_policy(env: TransformedEnv, policy: TensorDictModule, *, episodes: int, start: dict) -> dict[str, float]:
+    """Mean-action episodes on ``env``, started each time from the same env state ``start`` (physics and
+    generator), so an evaluation depends on the policy alone and a resumed run evaluates as the original did.
 
     Runs under a forked torch generator, so evaluating does not change the training run's random stream.
     """
     with torch.random.fork_rng(devices=[]):
-        env.set_seed(seed)
+        env.base_env.set_state(start)
         results = run_episodes(env, policy, episodes, deterministic=True)
     return {"eval_success_rate": results.success_rate, "eval_return": results.mean_return}
 
@@ -163,6 +164,7 @@ class Training:
 
     env: TransformedEnv
     eval_env: TransformedEnv | None
+    eval_start: dict | None  # the evaluation env's state at construction; every evaluation starts from it
     mae: MaskedAutoencoderViT | None
     policy: PolicyModules
     loss_module: ClipPPOLoss
@@ -222,11 +224,13 @@ def build_training(cfg: DictConfig, device: torch.device, *, fresh: bool) -> Tra
     lr0 = cfg.task.lr_pixels if pixels else cfg.task.lr_state
     frames_per_batch = cfg.scale.num_envs * cfg.scale.horizon
     buffer = build_buffer(frames_per_batch, ppo.minibatches, device)
+    eval_env = (
+        env_for(min(cfg.eval.episodes, cfg.scale.num_envs), cfg.seed + EVAL_SEED_OFFSET) if cfg.eval.every else None
+    )
     return Training(
         env=env,
-        eval_env=env_for(min(cfg.eval.episodes, cfg.scale.num_envs), cfg.seed + EVAL_SEED_OFFSET)
-        if cfg.eval.every
-        else None,
+        eval_env=eval_env,
+        eval_start=None if eval_env is None else eval_env.base_env.get_state(),
         mae=mae,
         policy=policy,
         loss_module=loss_module,
@@ -274,8 +278,8 @@ def train_iteration(t: Training, cfg: DictConfig, state: TrainState, batches: It
     evaluation = {}
     if t.eval_env is not None and (state.iteration % cfg.eval.every == 0 or state.iteration == iterations):
         with timeit("eval_s"):
-            seed = cfg.seed + EVAL_SEED_OFFSET
-            evaluation = evaluate_policy(t.eval_env, t.policy.rollout_policy, episodes=cfg.eval.episodes, seed=seed)
+            policy, episodes = t.policy.rollout_policy, cfg.eval.episodes
+            evaluation = evaluate_policy(t.eval_env, policy, episodes=episodes, start=t.eval_start)
     totals = timeit.todict(percall=False)
     timings = {name: totals.get(name, 0.0) for name in TIMED_PHASES}
     state.elapsed += sum(timings.values())
