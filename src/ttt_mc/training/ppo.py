@@ -310,9 +310,8 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
     seed_everything(cfg.seed)
     t = build_training(cfg, device, fresh=saved is None)
     logger = build_logger(cfg.logger, run.root, state=None if saved is None else saved.get("logger"))
-    modules = {"actor": t.policy.actor, "critic": t.policy.critic, "optimizer": t.optimizer, "mae": t.mae}
-    modules.update(ttt=t.ttt, logger=logger)
-    state = TrainState(modules, t.env.base_env, t.collector, success_window=cfg.ppo.success_window)
+    modules = {"actor": t.policy.actor, "critic": t.policy.critic, "optimizer": t.optimizer, "mae": t.mae, "ttt": t.ttt}
+    state = TrainState(modules, t.env.base_env, t.collector, success_window=cfg.ppo.success_window, logger=logger)
     if saved is None:
         run.save_config(cfg)
     else:

@@ -48,8 +48,9 @@ class RunDir:
     def save_metrics(self, rows: list[dict]) -> None:
         if not rows:
             return
+        columns = list(dict.fromkeys(key for row in rows for key in row))  # every column, in order of appearance
         text = io.StringIO()
-        writer = csv.DictWriter(text, fieldnames=list(rows[0]))
+        writer = csv.DictWriter(text, fieldnames=columns, restval="")
         writer.writeheader()
         writer.writerows(rows)
         atomic_write_bytes(self.metrics, text.getvalue().encode())
@@ -66,23 +67,44 @@ class RunDir:
             raise RuntimeError(f"cannot resume: {self.checkpoint} is not a readable checkpoint ({error})") from error
 
     def save_curves(self, rows: list[dict], title: str) -> None:
-        """Success rate and episode return against environment steps."""
-        import matplotlib
-
-        matplotlib.use("Agg")
+        """Success rate and episode return against environment steps (see :func:`curves_figure`)."""
         import matplotlib.pyplot as plt
 
-        frames = [row["frames"] for row in rows]
-        fig, (ax_success, ax_return) = plt.subplots(1, 2, figsize=(10, 3.6))
-        ax_success.plot(frames, [100.0 * row["success_rate"] for row in rows])
-        ax_success.set(xlabel="environment steps", ylabel="success rate (%)", ylim=(-2, 102))
-        ax_return.plot(frames, [row["episode_return"] for row in rows])
-        ax_return.set(xlabel="environment steps", ylabel="episode return")
-        for ax in (ax_success, ax_return):
-            ax.grid(alpha=0.3)
-        fig.suptitle(title)
-        fig.tight_layout()
+        fig = curves_figure(rows, title)
         buffer = io.BytesIO()
         fig.savefig(buffer, format="png", dpi=110)
         plt.close(fig)
         atomic_write_bytes(self.curves, buffer.getvalue())
+
+
+def curves_figure(rows: list[dict], title: str):
+    """Success rate and return of the training policy (lines) and of the deterministic evaluations (dots).
+
+    Steps are in millions on at most six ticks, so the labels never run into each other.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter, MaxNLocator
+
+    steps = [row["frames"] for row in rows]
+    evaluated = [row for row in rows if row.get("eval_success_rate", "") != ""]
+    fig, (ax_success, ax_return) = plt.subplots(1, 2, figsize=(10, 3.6))
+    ax_success.plot(steps, [100.0 * row["success_rate"] for row in rows], label="training policy")
+    ax_return.plot(steps, [row["episode_return"] for row in rows], label="training policy")
+    if evaluated:
+        eval_steps = [row["frames"] for row in evaluated]
+        ax_success.plot(eval_steps, [100.0 * row["eval_success_rate"] for row in evaluated], "o", label="evaluation")
+        ax_return.plot(eval_steps, [row["eval_return"] for row in evaluated], "o", label="evaluation")
+        ax_success.legend(loc="upper left", fontsize="small")
+    ax_success.set(ylabel="success rate (%)", ylim=(-2, 102))
+    ax_return.set(ylabel="episode return")
+    for ax in (ax_success, ax_return):
+        ax.set_xlabel("environment steps (millions)")
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=6))
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1e6:g}"))
+        ax.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig

@@ -87,12 +87,16 @@ class EpisodeWindows:
         return float(np.mean(self.returns)) if self.returns else float("nan")
 
 
+RUN_KEYS = ("iteration", "frames", "elapsed", "successes", "returns", "rows", "rng", "env", "carried_observation")
+
+
 class TrainState:
     """The mutable state of one training run; ``state_dict()`` / ``load_state_dict()`` cover all of it.
 
     ``modules``: named objects with ``state_dict``/``load_state_dict`` (actor, critic, optimizer, mae, ttt, ...);
     ``None`` entries are saved as ``None`` (e.g. no encoder for the oracle). ``env`` is the base env
-    (``get_state``/``set_state``), ``collector`` the collector stepping it.
+    (``get_state``/``set_state``), ``collector`` the collector stepping it. The ``logger``'s state is saved
+    under ``"logger"``; it is restored where the logger is made (``torchrl.record.loggers.get_logger``).
     """
 
     def __init__(
@@ -102,10 +106,12 @@ class TrainState:
         collector: Collector,
         *,
         success_window: int,
+        logger: Stateful | None = None,
     ) -> None:
         self.modules = dict(modules)
         self.env = env
         self.collector = collector
+        self.logger = logger
         self.iteration = 0
         self.frames = 0
         self.elapsed = 0.0
@@ -124,10 +130,16 @@ class TrainState:
             "rng": rng_state(),
             "env": self.env.get_state(),
             "carried_observation": carried_observation(self.collector),
+            "logger": None if self.logger is None else self.logger.state_dict(),
         }
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         """Restore a checkpoint; call it after the collector is built (building one draws random numbers)."""
+        missing = [key for key in (*self.modules, *RUN_KEYS) if key not in state]
+        if missing:
+            raise ValueError(
+                f"the checkpoint lacks {missing}: it was not written by this version of ttt_mc's training loop"
+            )
         for name, module in self.modules.items():
             if module is not None:
                 module.load_state_dict(state[name])
