@@ -150,7 +150,9 @@ def test_a_stop_signal_checkpoints_the_last_iteration_and_resume_continues(tmp_p
     assert curve(tmp_path) == reference[method]
 
 
-def test_a_checkpoint_write_that_fails_leaves_the_previous_one_and_resume_continues(tmp_path, reference, monkeypatch):
+def test_a_checkpoint_write_that_fails_leaves_the_previous_one_and_resume_continues(
+    tmp_path, reference, monkeypatch, torn_fdopen
+):
     """The write of the second checkpoint (iteration 4) dies half way; the first stays loadable."""
     real_save = RunDir.save_checkpoint
     saves = []
@@ -171,28 +173,3 @@ def test_a_checkpoint_write_that_fails_leaves_the_previous_one_and_resume_contin
     assert not list(tmp_path.glob(".*.tmp")), "no half-written file left behind"
     train(tiny_cfg("oracle", f"resume={tmp_path}"), tmp_path)
     assert curve(tmp_path) == reference["oracle"]
-
-
-REAL_FDOPEN = os.fdopen
-
-
-class TornFile:
-    """A file whose write stores half of the bytes and then fails, as a full disk would."""
-
-    def __init__(self, handle):
-        self.handle = handle
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc_info):
-        self.handle.close()
-
-    def write(self, data: bytes) -> None:
-        self.handle.write(data[: len(data) // 2])
-        self.handle.flush()
-        raise OSError("disk full")
-
-
-def torn_fdopen(fd: int, mode: str) -> TornFile:
-    return TornFile(REAL_FDOPEN(fd, mode))
