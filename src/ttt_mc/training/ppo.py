@@ -52,7 +52,8 @@ from ttt_mc.training.state import TrainState
 from ttt_mc.ttt import TTTHook
 
 EVAL_SEED_OFFSET = 1_000_003  # the evaluation env's episodes never repeat the training env's
-TIMED_PHASES = ("collect_s", "update_s", "ttt_s", "eval_s")
+TRAINING_PHASES = ("collect_s", "update_s", "ttt_s")  # wall_time_s and fps count these
+TIMED_PHASES = (*TRAINING_PHASES, "eval_s")
 PPO_STATS = ("loss_objective", "loss_critic", "kl_approx", "clip_fraction", "entropy", "explained_variance")
 
 
@@ -282,7 +283,7 @@ def train_iteration(t: Training, cfg: DictConfig, state: TrainState, batches: It
             evaluation = evaluate_policy(t.eval_env, policy, episodes=episodes, start=t.eval_start)
     totals = timeit.todict(percall=False)
     timings = {name: totals.get(name, 0.0) for name in TIMED_PHASES}
-    state.elapsed += sum(timings.values())
+    state.elapsed += sum(timings[name] for name in TRAINING_PHASES)  # evaluation is reported apart
     return iteration_row(
         iteration=state.iteration,
         frames=state.frames,
