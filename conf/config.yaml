@@ -29,7 +29,7 @@ ppo:                  # PixMC / MVP defaults (spec section 3)
   success_window: 200         # success rate over the last N finished episodes
 
 eval:                 # deterministic evaluation (mean action) on a separate env, re-seeded each time
-  every: 20           # iterations between evaluations (and after the last); 0: never
+  every: 20           # iterations between evaluations, and after the last (runs shorter than this: none); 0: never
   episodes: 16        # episodes per evaluation, run in parallel on min(episodes, scale.num_envs) envs
 logger: csv           # csv | tensorboard | wandb | none: TorchRL logger under <run>/logs (metrics.csv always)
 

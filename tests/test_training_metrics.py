@@ -59,6 +59,8 @@ def test_evaluation_columns_every_eval_every_iterations_and_the_logger_gets_the_
     rows = read_metrics(tmp_path)
     evaluated = [row["iteration"] for row in rows if row["eval_success_rate"] != ""]
     assert evaluated == ["2", "3"], "every 2 iterations and after the last"
+    short = train(tiny_cfg("eval.every=4", "logger=none"), tmp_path / "short")
+    assert all(row["eval_success_rate"] == "" for row in short), "a run shorter than eval.every is not evaluated"
     assert all(0.0 <= float(row["eval_success_rate"]) <= 1.0 for row in rows if row["iteration"] in evaluated)
     assert {"kl_approx", "clip_fraction", "entropy", "explained_variance", "collect_s", "eval_s"} <= set(rows[0])
     scalars = tmp_path / "logs" / "scalars"

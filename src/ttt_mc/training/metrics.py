@@ -1,12 +1,12 @@
 """One row of ``metrics.csv`` per iteration, the progress-bar summary of it, and its copy to a TorchRL logger.
 
-Columns: counters (iteration, frames, episodes), timings (:data:`TIMING_COLUMNS`, the only ones that differ
+Columns: counters (iteration, frames, episodes); timings (:data:`TIMING_COLUMNS`, the only ones that differ
 between two runs with the same seed; ``wall_time_s`` and ``fps`` count training only: collection, update and
-TTT, not the evaluation's ``eval_s`` nor run-folder writes), the training policy's reward, return and success rate over the last
-finished episodes, the PPO losses and diagnostics CleanRL logs (approximate KL, clip fraction, entropy,
-explained variance), the learning rate, the TTT loss, the deterministic evaluation (``eval_*``, blank between
-evaluations), and, when the env reports them, one ``reward/<term>`` mean per reward term and the number of
-envs reset after a physics instability (``unstable_resets``).
+TTT, not the evaluation's ``eval_s`` nor run-folder writes); the training policy's reward, return and success
+rate over the last finished episodes; the PPO losses and the diagnostics CleanRL logs (approximate KL, clip
+fraction, entropy, explained variance); the learning rate; the TTT loss; the deterministic evaluation
+(``eval_*``, blank between evaluations); and, when the env reports them, one ``reward/<term>`` mean per reward
+term and the number of env steps that ended in a physics instability (``unstable_resets``).
 """
 
 from __future__ import annotations

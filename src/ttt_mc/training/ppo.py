@@ -147,6 +147,11 @@ def ppo_update(
     return {**{name: total / steps for name, total in sums.items()}, "lr": lr}
 
 
+def evaluation_due(iteration: int, every: int, iterations: int) -> bool:
+    """Every ``every`` iterations and after the last one; a run shorter than ``every`` is not evaluated."""
+    return iteration % every == 0 or (iteration == iterations and iteration > every)
+
+
 def evaluate_policy(env: TransformedEnv, policy: TensorDictModule, *, episodes: int, start: dict) -> dict[str, float]:
     """Mean-action episodes on ``env``, started each time from the same env state ``start`` (physics and
     generator), so an evaluation depends on the policy alone and a resumed run evaluates as the original did.
@@ -277,7 +282,7 @@ def train_iteration(t: Training, cfg: DictConfig, state: TrainState, batches: It
     state.iteration += 1
     state.frames += batch.numel()
     evaluation = {}
-    if t.eval_env is not None and (state.iteration % cfg.eval.every == 0 or state.iteration == iterations):
+    if t.eval_env is not None and evaluation_due(state.iteration, cfg.eval.every, iterations):
         with timeit("eval_s"):
             policy, episodes = t.policy.rollout_policy, cfg.eval.episodes
             evaluation = evaluate_policy(t.eval_env, policy, episodes=episodes, start=t.eval_start)
