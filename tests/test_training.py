@@ -113,12 +113,13 @@ def test_nan_loss_stops_and_keeps_the_last_good_checkpoint(tmp_path, monkeypatch
         ("ppo.minibatches=3", "cannot be split into ppo.minibatches=3"),
         ("scale.image_size=40", "40"),
         ("encoder.checkpoint=/nonexistent/mae.pth", "/nonexistent/mae.pth"),
+        ("logger=mlflowx", "logger='mlflowx'; expected one of"),
     ],
 )
 def test_bad_input_fails_before_work_starts(tmp_path, override, message):
     with pytest.raises((ValueError, FileNotFoundError), match=message):
         train(tiny_cfg("ttt", override), tmp_path)
-    assert not (tmp_path / "metrics.csv").exists()
+    assert not list(tmp_path.iterdir()), "nothing written into the run folder"
 
 
 def test_encoder_only_checkpoint_gets_a_decoder_warm_up_before_ttt(tmp_path):

@@ -240,6 +240,11 @@ def build_collector(
 LOGGERS = ("csv", "tensorboard", "wandb", "none")
 
 
+def check_logger(kind: str) -> None:
+    if kind not in LOGGERS:
+        raise ValueError(f"logger={kind!r}; expected one of {LOGGERS}")
+
+
 def build_logger(kind: str, run_root: Path, *, state: Mapping | None = None) -> Logger | None:
     """A TorchRL logger writing under ``run_root/logs`` (``none``: metrics.csv only); ``state`` resumes one.
 
@@ -247,8 +252,7 @@ def build_logger(kind: str, run_root: Path, *, state: Mapping | None = None) -> 
 
     TensorBoard and W&B need the optional extras (``pip install "ttt-mc[tensorboard]"`` or ``[wandb]``).
     """
-    if kind not in LOGGERS:
-        raise ValueError(f"logger={kind!r}; expected one of {LOGGERS}")
+    check_logger(kind)
     if kind == "none":
         return None
     if kind == "wandb":

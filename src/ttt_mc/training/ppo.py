@@ -41,6 +41,7 @@ from ttt_mc.training.builders import (
     build_mae_for,
     build_policy,
     build_ttt_hook,
+    check_logger,
     task_options,
     warm_up_decoder_if_missing,
 )
@@ -309,23 +310,26 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
     SIGTERM stop after the iteration in progress, checkpoint it and raise :class:`TrainingInterrupted`.
     """
     validate_config(cfg)
+    check_logger(cfg.logger)
     run, device, iterations = RunDir(run_dir), resolve_device(cfg.device), total_iterations(cfg)
     saved = run.load_checkpoint() if cfg.resume else None
     if cfg.scale.threads:
         torch.set_num_threads(int(cfg.scale.threads))
     seed_everything(cfg.seed)
     t = build_training(cfg, device, fresh=saved is None)
-    logger = build_logger(cfg.logger, run.root, state=None if saved is None else saved.get("logger"))
-    modules = {"actor": t.policy.actor, "critic": t.policy.critic, "optimizer": t.optimizer, "mae": t.mae, "ttt": t.ttt}
-    state = TrainState(modules, t.env.base_env, t.collector, success_window=cfg.ppo.success_window, logger=logger)
-    if saved is None:
-        run.save_config(cfg)
-    else:
-        state.load_state_dict(saved)  # after the collector is built: building it draws random numbers
     frames_per_batch = cfg.scale.num_envs * cfg.scale.horizon
-    progress = tqdm(total=iterations * frames_per_batch, initial=state.frames, unit="frames", disable=not cfg.progress)
+    progress = tqdm(total=iterations * frames_per_batch, unit="frames", disable=not cfg.progress)
     progress.set_description(f"{cfg.task.name}/{cfg.method.name}")
+    logger = None
     try:
+        logger = build_logger(cfg.logger, run.root, state=None if saved is None else saved.get("logger"))
+        modules = {"actor": t.policy.actor, "critic": t.policy.critic, "optimizer": t.optimizer, "mae": t.mae}
+        state = TrainState({**modules, "ttt": t.ttt}, t.env.base_env, t.collector, cfg.ppo.success_window, logger)
+        if saved is None:
+            run.save_config(cfg)
+        else:
+            state.load_state_dict(saved)  # after the collector is built: building it draws random numbers
+        progress.update(state.frames)
         with StopOnSignal() as stop:
             batches = iter(t.collector)
             while state.iteration < iterations:

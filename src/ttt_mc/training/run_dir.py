@@ -91,12 +91,14 @@ def curves_figure(rows: list[dict], title: str):
     steps = [row["frames"] for row in rows]
     evaluated = [row for row in rows if row.get("eval_success_rate", "") != ""]
     fig, (ax_success, ax_return) = plt.subplots(1, 2, figsize=(10, 3.6))
-    ax_success.plot(steps, [100.0 * row["success_rate"] for row in rows], label="training policy")
-    ax_return.plot(steps, [row["episode_return"] for row in rows], label="training policy")
+    ax_success.plot(steps, [100.0 * row["success_rate"] for row in rows], label="training (sampled actions)")
+    ax_return.plot(steps, [row["episode_return"] for row in rows], label="training (sampled actions)")
     if evaluated:
         eval_steps = [row["frames"] for row in evaluated]
-        ax_success.plot(eval_steps, [100.0 * row["eval_success_rate"] for row in evaluated], "o", label="evaluation")
-        ax_return.plot(eval_steps, [row["eval_return"] for row in evaluated], "o", label="evaluation")
+        ax_success.plot(
+            eval_steps, [100.0 * row["eval_success_rate"] for row in evaluated], "o", label="evaluation (mean action)"
+        )
+        ax_return.plot(eval_steps, [row["eval_return"] for row in evaluated], "o", label="evaluation (mean action)")
         ax_success.legend(loc="upper left", fontsize="small")
     ax_success.set(ylabel="success rate (%)", ylim=(-2, 102))
     ax_return.set(ylabel="episode return")

@@ -104,7 +104,6 @@ class TrainState:
         modules: Mapping[str, Stateful | None],
         env: ResumableEnv,
         collector: Collector,
-        *,
         success_window: int,
         logger: Stateful | None = None,
     ) -> None:
