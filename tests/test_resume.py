@@ -173,3 +173,13 @@ def test_a_checkpoint_write_that_fails_leaves_the_previous_one_and_resume_contin
     assert not list(tmp_path.glob(".*.tmp")), "no half-written file left behind"
     train(tiny_cfg("oracle", f"resume={tmp_path}"), tmp_path)
     assert curve(tmp_path) == reference["oracle"]
+
+
+def test_a_checkpoint_without_the_run_state_is_refused_by_name(tmp_path):
+    """A checkpoint of the older format (models and counters, no RNG or env state) cannot resume exactly."""
+    train(tiny_cfg("oracle", "scale.iterations=2", "eval.every=0"), tmp_path)
+    run = RunDir(tmp_path)
+    old = {k: v for k, v in run.load_checkpoint().items() if k not in ("rng", "env", "carried_observation")}
+    run.save_checkpoint(old)
+    with pytest.raises(ValueError, match=r"lacks \['rng', 'env', 'carried_observation'\]"):
+        train(tiny_cfg("oracle", "scale.iterations=3", "eval.every=0", f"resume={tmp_path}"), tmp_path)
