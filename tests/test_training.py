@@ -23,6 +23,7 @@ TINY = [
     "ppo.epochs=2",
     "ppo.minibatches=2",
     "progress=false",
+    "eval.every=0",
 ]
 
 
@@ -112,12 +113,13 @@ def test_nan_loss_stops_and_keeps_the_last_good_checkpoint(tmp_path, monkeypatch
         ("ppo.minibatches=3", "cannot be split into ppo.minibatches=3"),
         ("scale.image_size=40", "40"),
         ("encoder.checkpoint=/nonexistent/mae.pth", "/nonexistent/mae.pth"),
+        ("logger=mlflowx", "logger='mlflowx'; expected one of"),
     ],
 )
 def test_bad_input_fails_before_work_starts(tmp_path, override, message):
     with pytest.raises((ValueError, FileNotFoundError), match=message):
         train(tiny_cfg("ttt", override), tmp_path)
-    assert not (tmp_path / "metrics.csv").exists()
+    assert not list(tmp_path.iterdir()), "nothing written into the run folder"
 
 
 def test_encoder_only_checkpoint_gets_a_decoder_warm_up_before_ttt(tmp_path):
@@ -133,9 +135,12 @@ def test_encoder_only_checkpoint_gets_a_decoder_warm_up_before_ttt(tmp_path):
 
 
 def test_reward_scale_overrides_reach_the_env():
-    from ttt_mc.training.builders import build_env
+    from ttt_mc.training.builders import build_env, task_options
 
-    env = build_env(tiny_cfg("oracle", "task=kuka_cabinet", "task.reward_scales.open_pose_reward=1.5"))
+    cfg = tiny_cfg("oracle", "task=kuka_cabinet", "task.reward_scales.open_pose_reward=1.5")
+    env = build_env(
+        "kuka_cabinet", num_envs=1, image_size=32, pixels=False, seed=0, num_workers=1, options=task_options(cfg.task)
+    )
     try:
         assert env.base_env.task.reward_scales["open_pose_reward"] == 1.5
         assert env.base_env.task.reward_scales["goal_dist_reward"] == 6.0
@@ -149,7 +154,9 @@ def test_task_variant_overrides_reach_the_scene(task):
 
     cfg = tiny_cfg("oracle", f"task={task}", "task.distractor=color", "task.object=mug")
     assert task_options(cfg.task) == {"distractor": "color", "object": "mug", "reward_scales": cfg.task.reward_scales}
-    env = build_env(cfg)
+    env = build_env(
+        task, num_envs=1, image_size=32, pixels=False, seed=0, num_workers=1, options=task_options(cfg.task)
+    )
     bodies = {env.base_env.model.body(i).name for i in range(env.base_env.model.nbody)}
     env.close()
     assert any("distractor" in name for name in bodies), sorted(bodies)
