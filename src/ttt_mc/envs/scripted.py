@@ -10,15 +10,19 @@ A joint change ``dq`` becomes PixMC's delta-target action by aiming the drive ta
 PD drive (kp 400, kd 80) lags by about kd/kp = 0.2 s, so a target only ``dq`` ahead would make the arm crawl.
 The env integrates the target from its previous value, so :class:`TargetMirror` replays that integration.
 
-Everything robot-specific comes from a :class:`~ttt_mc.envs.robot.RobotDescription` and the body carrying the
-wrist camera (the "hand", whose local +z is the approach direction for both robots), so :class:`ReachPolicy`
-also drives the Kuka arm. The grasping state machines open and close a parallel gripper: Franka only.
+Everything robot-specific comes from a :class:`~ttt_mc.envs.robot.RobotDescription`, the body carrying the
+wrist camera (the "hand") and, for grasping, a hand model: :class:`ParallelGripper` (Franka: fingertip
+midpoint, top-down, close = all fingers -1) or :class:`AllegroGrasp` (Kuka: a pinch point in front of the palm,
+fingers against thumb, see its docstring). Objects are grasped at :func:`~ttt_mc.envs.assets.objects.grasp_part`
+of their geometry, not at their bounding-box centre.
 """
 
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import mujoco
@@ -28,8 +32,12 @@ from tensordict import TensorDictBase
 from torchrl.envs.utils import step_mdp
 
 from ttt_mc.envs import constants as C
+from ttt_mc.envs.assets import kuka
+from ttt_mc.envs.assets.objects import GraspPart, grasp_part
 from ttt_mc.envs.robot import RobotDescription
 from ttt_mc.envs.tasks.pick import FRANKA_GOAL_HEIGHT as PICK_GOAL_HEIGHT
+from ttt_mc.envs.tasks.pick import KUKA_GOAL_HEIGHT as KUKA_PICK_GOAL_HEIGHT
+from ttt_mc.envs.tasks.pick import OBJECT
 
 if TYPE_CHECKING:
     from ttt_mc.envs.pixmc_env import PixMCEnv
@@ -55,6 +63,8 @@ GRIP_OPEN, GRIP_CLOSE = 1.0, -1.0
 DOWN, UP, TOWARDS_CABINET = (0.0, 0.0, -1.0), (0.0, 0.0, 1.0), (-1.0, 0.0, 0.0)  # world directions
 TOP_DOWN_CLOSING = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))  # a cube is gripped across either pair of faces
 PULL_LEAD = 0.02  # metres: how far ahead of the drawer handle the grasp point is aimed while pulling
+FRANKA_GRASP_DEPTH = 0.02  # the fingertip midpoint goes at most this far below the top of a tall object
+KUKA_GRASP_DEPTH = 0.035  # the Allegro pinch point likewise (the palm stays above the object)
 
 
 def _unit(v: Sequence[float]) -> np.ndarray:
@@ -204,15 +214,17 @@ class _ArmPolicy:
         state: np.ndarray,
         pos: np.ndarray,
         rot: np.ndarray | None,
-        grip: float,
+        hand: float | np.ndarray,
         max_step: float = MAX_CART_STEP,
     ) -> np.ndarray:
+        """Arm towards ``pos``/``rot``; ``hand`` is a constant action for every hand joint (float) or the
+        hand joints' desired drive targets (array)."""
         q = unscale_q(state[: self.robot.num_dofs], self.robot)
         if self.mirror is None:  # first step of an episode: the env set its target to the reset q
             self.mirror = TargetMirror(self.robot, q)
-        arm = slice(0, NUM_ARM_JOINTS)
+        arm, fingers = slice(0, NUM_ARM_JOINTS), slice(NUM_ARM_JOINTS, None)
         act = self.mirror.action_towards(q[arm] + LEAD * self.ik.delta_q(q, pos, rot, max_step), arm)
-        act[NUM_ARM_JOINTS:] = grip
+        act[fingers] = hand if np.isscalar(hand) else self.mirror.action_towards(hand, fingers)[fingers]
         self.mirror.apply(act)
         return act
 
@@ -242,7 +254,11 @@ class Phase(enum.Enum):
 
 
 class _GraspPolicy(_ArmPolicy):
-    """Approach a pre-grasp point, move in, close the gripper, then carry: the shared state machine."""
+    """Approach a pre-grasp point, move in, close the hand, then carry: the shared state machine.
+
+    Subclasses give the hand orientation (:meth:`_orientation`, chosen at the first step of an episode) and
+    the hand command (:meth:`_hand`, open or closed).
+    """
 
     at_target = AT_TARGET  # grasp-point tolerance before closing
     keep_orientation_while_carrying = True
@@ -250,6 +266,12 @@ class _GraspPolicy(_ArmPolicy):
     def reset(self) -> None:
         super().reset()
         self.phase, self.rot, self.closing_steps = Phase.APPROACH, None, 0
+
+    def _orientation(self, current: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def _hand(self, closed: bool) -> float | np.ndarray:
+        return GRIP_CLOSE if closed else GRIP_OPEN
 
     def _step_phase(self, here: np.ndarray, grasp: np.ndarray, pre: np.ndarray) -> None:
         """Advance the state machine from the current grasp point ``here``."""
@@ -271,36 +293,109 @@ class _GraspPolicy(_ArmPolicy):
         grasp: np.ndarray,
         pre: np.ndarray,
         carry_to: Callable[[np.ndarray], np.ndarray],
-        closing_axes: Sequence[Sequence[float]],
-        approach: Sequence[float],
     ) -> np.ndarray:
-        """One step: grasp at ``grasp`` coming from ``pre``, then move the grasp point to ``carry_to(here)``.
-
-        The hand orientation (``approach`` direction, fingers along one of ``closing_axes``) is chosen at the
-        first step of the episode.
-        """
+        """One step: grasp at ``grasp`` coming from ``pre``, then move the grasp point to ``carry_to(here)``."""
         self.ik.load(unscale_q(state[: self.robot.num_dofs], self.robot))
         if self.rot is None:
-            self.rot = closest_frame(self.ik.hand_rotation(), approach, closing_axes)
+            self.rot = self._orientation(self.ik.hand_rotation())
         here = self.ik.grasp_point()
         self._step_phase(here, grasp, pre)
         carrying = self.phase is Phase.CARRY
-        pos, grip = {
-            Phase.APPROACH: (pre, GRIP_OPEN),
-            Phase.DESCEND: (grasp, GRIP_OPEN),
-            Phase.CLOSE: (grasp, GRIP_CLOSE),
-            Phase.CARRY: (carry_to(here) if carrying else None, GRIP_CLOSE),
-        }[self.phase]
+        pos = {Phase.APPROACH: pre, Phase.DESCEND: grasp, Phase.CLOSE: grasp}.get(self.phase)
+        if carrying:
+            pos = carry_to(here)
         rot = None if carrying and not self.keep_orientation_while_carrying else self.rot
-        return self._act(state, pos, rot, grip, CARRY_MAX_STEP if carrying else MAX_CART_STEP)
+        hand = self._hand(closed=self.phase in (Phase.CLOSE, Phase.CARRY))
+        return self._act(state, pos, rot, hand, CARRY_MAX_STEP if carrying else MAX_CART_STEP)
+
+
+@dataclass(frozen=True)
+class ParallelGripper:
+    """Franka: the fingertip midpoint is the grasp point; top-down, fingers across one of the part's axes."""
+
+    sites: tuple[str, ...] | None = None  # None: the robot's fingertip sites
+    depth: float = FRANKA_GRASP_DEPTH
+    posture: tuple[float, ...] = FRANKA_READY_POSTURE
+
+    def orientation(self, current: np.ndarray, closing_axes: Sequence[Sequence[float]]) -> np.ndarray:
+        return closest_frame(current, DOWN, closing_axes)
+
+    def command(self, closed: bool) -> float:
+        return GRIP_CLOSE if closed else GRIP_OPEN
+
+
+def allegro_frame(closing: Sequence[float], tilt: float = C.KUKA_GRASP_TILT) -> np.ndarray:
+    """Mount rotation for an Allegro pinch: the palm faces down, tilted by ``tilt`` rad, and the fingers (mount
+    z) point along the horizontal ``closing`` axis, away from the robot (its base faces world -x)."""
+    a = _unit(closing)
+    a = -a if a[0] > 0 else a
+    up = np.array([0.0, 0.0, 1.0])
+    return mount_frame(palm=-math.sin(tilt) * a - math.cos(tilt) * up, fingers=math.cos(tilt) * a - math.sin(tilt) * up)
+
+
+def mount_frame(palm: Sequence[float], fingers: Sequence[float]) -> np.ndarray:
+    """Allegro mount rotation whose local x is the palm normal and local z the finger direction."""
+    x, z = _unit(palm), _unit(fingers)
+    return np.stack([x, np.cross(z, x), z], axis=1)
+
+
+class AllegroGrasp:
+    """Kuka: a pinch between the thumb and the index/middle/ring fingers, at the mount's ``palm_grasp`` site.
+
+    With the palm facing down (tilted, so the iiwa reaches the near table; a level palm would need the elbow
+    beyond its 120 deg limit), the object sits in front of the palm between the fingers (on its far side) and
+    the opposed thumb (on its near side). The fingers are driven to a *wall* just short of the object's far face
+    (``C.KUKA_FINGER_WALL_GAP``) and the thumb past the near face: the thumb alone squeezes (0.7 Nm) against
+    fingers that hold their position. Closing all four digits at full effort instead pushes the thumb back:
+    three 0.7 Nm fingers beat one 0.7 Nm thumb and the object is shoved out of the hand.
+    """
+
+    sites = (kuka.GRASP_SITE,)
+    depth = KUKA_GRASP_DEPTH
+    posture = None  # PixMC's default arm pose
+
+    def __init__(self, model: mujoco.MjModel, robot: RobotDescription, half_width: float) -> None:
+        self.open = np.array([*C.KUKA_OPEN_FINGER * 3, *C.KUKA_OPEN_THUMB])
+        flex = finger_wall_flex(model, robot, half_width + C.KUKA_FINGER_WALL_GAP)
+        finger = (0.0, flex, C.KUKA_DISTAL_RATIO * flex, C.KUKA_DISTAL_RATIO * flex)
+        self.closed = np.array([*finger * 3, *C.KUKA_SQUEEZE_THUMB])
+
+    def orientation(self, current: np.ndarray, closing_axes: Sequence[Sequence[float]]) -> np.ndarray:
+        """Fingers along the part's closing axis nearest world x (pointing away from the robot)."""
+        axis = max(closing_axes, key=lambda a: abs(a[0]))
+        return allegro_frame(axis)
+
+    def command(self, closed: bool) -> np.ndarray:
+        return self.closed if closed else self.open
+
+
+def finger_wall_flex(model: mujoco.MjModel, robot: RobotDescription, reach: float) -> float:
+    """Flexion ``s`` (joint 1 = s, joints 2, 3 = ``KUKA_DISTAL_RATIO`` s) that puts the mean index/middle/ring
+    fingertip ``reach`` metres beyond the ``palm_grasp`` site along the finger direction (mount z)."""
+    data = mujoco.MjData(model)
+    q = np.clip(np.asarray(robot.default_qpos, float), robot.lower, robot.upper)
+    mount, site = model.body("allegro_mount").id, model.site(kuka.GRASP_SITE).id
+    tips = [model.site(t).id for t in robot.fingertip_sites[:3]]
+    adr = [int(model.joint(j).qposadr[0]) for j in robot.joint_names]
+    flexes = np.linspace(0.0, robot.upper[NUM_ARM_JOINTS + 1], 400)
+    errors = []
+    for s in flexes:
+        q[NUM_ARM_JOINTS : NUM_ARM_JOINTS + 12] = np.tile([0.0, s, C.KUKA_DISTAL_RATIO * s, C.KUKA_DISTAL_RATIO * s], 3)
+        data.qpos[adr] = q
+        mujoco.mj_kinematics(model, data)
+        axis = data.xmat[mount].reshape(3, 3)[:, 2]
+        beyond = (data.site_xpos[tips].mean(axis=0) - data.site_xpos[site]) @ axis
+        errors.append(abs(beyond - reach))
+    return float(flexes[int(np.argmin(errors))])
 
 
 class PickPlacePolicy(_GraspPolicy):
-    """Top-down grasp of the object, then carry it so that its centre reaches a destination.
+    """Grasp the object's graspable part, then carry it so that the object's centre reaches a destination.
 
-    ``destination(state)`` gives the place point: the goal height above the object (FrankaPick) or the goal
-    sphere (FrankaMove). Once the object is held, the hand orientation is left free: a top-down hand cannot
-    reach the far, high goals of FrankaMove (the wrist would be out of reach), a tilted one can.
+    ``destination(state)`` gives the place point: the goal height above the object (Pick) or the goal sphere
+    (Move). The grasp point is the part's centre, lowered no further than ``hand.depth`` below its top (a
+    tall box is held near its top, the palm above it). Once the object is held, the hand orientation is left
+    free: a top-down hand cannot reach the far, high goals of FrankaMove (the wrist would be out of reach).
     """
 
     keep_orientation_while_carrying = False
@@ -311,15 +406,27 @@ class PickPlacePolicy(_GraspPolicy):
         robot: RobotDescription,
         object_slice: slice,
         destination: Callable[[np.ndarray], np.ndarray],
+        hand: ParallelGripper | AllegroGrasp,
+        part: GraspPart,
     ) -> None:
-        super().__init__(model, robot, posture=FRANKA_READY_POSTURE)
-        self.object_slice, self.destination = object_slice, destination
+        super().__init__(model, robot, sites=hand.sites, posture=hand.posture)
+        self.object_slice, self.destination, self.hand = object_slice, destination, hand
+        self.offset = part.centre.copy()
+        self.offset[2] = min(part.centre[2], part.top - hand.depth)
+        self.closing_axes = part.closing_axes
+
+    def _orientation(self, current: np.ndarray) -> np.ndarray:
+        return self.hand.orientation(current, self.closing_axes)
+
+    def _hand(self, closed: bool) -> float | np.ndarray:
+        return self.hand.command(closed)
 
     def __call__(self, state: np.ndarray) -> np.ndarray:
         obj = state[self.object_slice]
         offset = self.destination(state) - obj  # move the object there, wherever it sits in the grasp
-        pre = obj + (0.0, 0.0, APPROACH_HEIGHT)
-        return self._grasp_act(state, obj, pre, lambda here: here + offset, TOP_DOWN_CLOSING, DOWN)
+        grasp = obj + self.offset
+        pre = grasp + (0.0, 0.0, APPROACH_HEIGHT)
+        return self._grasp_act(state, grasp, pre, lambda here: here + offset)
 
 
 class DrawerPolicy(_GraspPolicy):
@@ -331,13 +438,16 @@ class DrawerPolicy(_GraspPolicy):
         super().__init__(model, robot, posture=FRANKA_READY_POSTURE)
         self.handle_slice = handle_slice
 
+    def _orientation(self, current: np.ndarray) -> np.ndarray:
+        return closest_frame(current, TOWARDS_CABINET, [UP])
+
     def __call__(self, state: np.ndarray) -> np.ndarray:
         handle = state[self.handle_slice]
         # Aim just ahead of the handle, never of the hand: a target that runs away from a lagging drawer
         # would slide the fingers off the bar. The drawer stops at its limit.
         pull_to = handle + (PULL_LEAD, 0.0, 0.0)
         pre = handle + (PRE_PULL_DISTANCE, 0.0, 0.0)
-        return self._grasp_act(state, handle, pre, lambda here: pull_to, [UP], TOWARDS_CABINET)
+        return self._grasp_act(state, handle, pre, lambda here: pull_to)
 
 
 def _slice(start: int, width: int = 3) -> slice:
@@ -348,15 +458,26 @@ def _policy_factories(model: mujoco.MjModel, robot: RobotDescription) -> dict[st
     """Per-task factories; oracle slices follow the spec layouts (proprio prefix of 2 * num_dofs)."""
     p = 2 * robot.num_dofs
     goal = _slice(p + 3)  # reach oracle: hand point, goal, goal - hand
-    return {
+    factories = {
         "franka_reach": lambda: ReachPolicy(model, robot, goal),  # hand point = fingertip midpoint
         "kuka_reach": lambda: ReachPolicy(model, robot, goal, sites=robot.fingertip_sites[:1]),  # index tip
         "franka_cabinet": lambda: DrawerPolicy(model, robot, handle_slice=_slice(p + 6)),
-        "franka_pick": lambda: PickPlacePolicy(
-            model, robot, _slice(p + 6), lambda s: np.array([s[p + 6], s[p + 7], PICK_GOAL_HEIGHT])
-        ),
-        "franka_move": lambda: PickPlacePolicy(model, robot, _slice(p + 6), lambda s: s[_slice(p + 9)]),
     }
+    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT) < 0:
+        return factories
+    part = grasp_part(model, OBJECT)
+    # Franka oracle: left, right, object, ...; Kuka oracle: "palm", 4 tips, object, (goal), ...
+    if robot.name == "kuka":
+        hand, obj, height = AllegroGrasp(model, robot, part.half_width), p + 15, KUKA_PICK_GOAL_HEIGHT
+    else:
+        hand, obj, height = ParallelGripper(), p + 6, PICK_GOAL_HEIGHT
+
+    def pick_and_place(destination: Callable[[np.ndarray], np.ndarray]) -> Callable[[], _ArmPolicy]:
+        return lambda: PickPlacePolicy(model, robot, _slice(obj), destination, hand, part)
+
+    factories[f"{robot.name}_pick"] = pick_and_place(lambda s: np.array([s[obj], s[obj + 1], height]))
+    factories[f"{robot.name}_move"] = pick_and_place(lambda s: s[_slice(obj + 3)])
+    return factories
 
 
 class ScriptedController:

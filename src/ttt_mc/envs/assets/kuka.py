@@ -43,6 +43,8 @@ SCALE = 0.9
 CAMERA_NAME = "kuka_wrist"
 CAMERA_POS = (0.05, 0.0, 0.02)  # allegro_mount frame, metres, not scaled (see module docstring)
 CAMERA_XYAXES = (0.0, -1.0, 0.0, -1.0, 0.0, 0.0)
+GRASP_SITE = "palm_grasp"
+GRASP_SITE_POS = (0.09, 0.0, 0.155)  # allegro_mount frame, metres
 
 ARM_JOINTS = tuple(f"iiwa7_joint_{i}" for i in range(1, 8))
 FINGERS = ("index", "middle", "ring", "thumb")
@@ -289,11 +291,16 @@ _PALM = Link(
 
 # Pairs MuJoCo's parent/child filter misses (it ignores parents welded to the world): link_1 on the static
 # link_0, and the proximal links, which start inside the palm box (the thumb's also touches the mount behind
-# it). The base on the floor needs nothing: MuJoCo never collides two static bodies.
+# it). The thumb's second link grazes the palm box and the mount cylinder (by 1-3 mm) while thumb_joint_0
+# swings it into opposition: our boxes are fuller than the real palm, which the thumb passes under, and without
+# the exclusion the 0.7 Nm drive stalls at thumb_joint_0 ~ 0.4 and the hand cannot close on anything.
+# The base on the floor needs nothing: MuJoCo never collides two static bodies.
 _EXCLUDED_PAIRS = (
     ("iiwa7_link_0", "iiwa7_link_1"),
     *((_PALM.name, f"{finger}_link_1") for finger in FINGERS),
     ("allegro_mount", "thumb_link_1"),
+    (_PALM.name, "thumb_link_2"),
+    ("allegro_mount", "thumb_link_2"),
 )
 
 
@@ -396,6 +403,7 @@ def _add_sites_and_camera(spec: mujoco.MjSpec) -> None:
         spec.body(f"{finger}_link_3").add_site(
             name=site, pos=list(FINGERTIP_OFFSETS[finger]), size=[0.005, 0, 0], group=4
         )
+    spec.body("allegro_mount").add_site(name=GRASP_SITE, pos=list(GRASP_SITE_POS), size=[0.005, 0, 0], group=4)
     camera = spec.body("allegro_mount").add_camera(name=CAMERA_NAME, pos=list(CAMERA_POS), fovy=C.FRANKA_CAMERA_FOVY)
     camera.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
     camera.alt.xyaxes = list(CAMERA_XYAXES)

@@ -238,3 +238,57 @@ def free_pose(pos: np.ndarray) -> np.ndarray:
     pos = np.asarray(pos, float)
     quat = np.broadcast_to(np.array([1.0, 0.0, 0.0, 0.0]), (*pos.shape[:-1], 4))
     return np.concatenate([pos, quat], axis=-1)
+
+
+@dataclass(frozen=True)
+class GraspPart:
+    """Where to grasp a free object, from its collision geoms (body frame; objects rest unrotated, so it is
+    also the world frame until the object is touched).
+
+    ``centre`` is the centre of the graspable part relative to the body origin, ``top`` the height of that
+    part's top above the origin, ``half_width`` its half extent across the closing direction, and
+    ``closing_axes`` the horizontal unit axes along which fingers may close on it.
+    """
+
+    centre: np.ndarray
+    top: float
+    half_width: float
+    closing_axes: tuple[tuple[float, float, float], ...]
+
+
+_X_AXIS, _Y_AXIS = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)
+
+
+def grasp_part(model: mujoco.MjModel, body: str) -> GraspPart:
+    """The graspable part of ``body``: its colliding geom nearest the body's centre of mass.
+
+    That is the cube, the box, the can, the mug's cylinder (not its handle, which carries little mass) and the
+    banana's middle capsule (not its bounding-box centre, which lies off the curved banana). Fingers close
+    across a box's thinner side, across a capsule lying flat, and on a cylinder along an axis that keeps them
+    clear of the other geoms (a mug closes perpendicular to its handle).
+    """
+    b = model.body(body)
+    geoms = [g for g in range(b.geomadr[0], b.geomadr[0] + b.geomnum[0]) if model.geom_contype[g]]
+    if not geoms:
+        raise ValueError(f"body {body!r} has no colliding geom to grasp")
+    com = model.body_ipos[b.id]
+    g = min(geoms, key=lambda k: np.linalg.norm(model.geom_pos[k] - com))
+    centre, size, kind = model.geom_pos[g].copy(), model.geom_size[g], mujoco.mjtGeom(int(model.geom_type[g]))
+    if kind == mujoco.mjtGeom.mjGEOM_BOX:
+        thinner = (_X_AXIS,) if size[0] < size[1] else (_Y_AXIS,)
+        axes = (_X_AXIS, _Y_AXIS) if math.isclose(size[0], size[1]) else thinner
+        return GraspPart(centre, centre[2] + size[2], float(min(size[0], size[1])), axes)
+    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:  # lying flat: close across its axis
+        axis = np.zeros(9)
+        mujoco.mju_quat2Mat(axis, model.geom_quat[g])
+        along = axis.reshape(3, 3)[:, 2]
+        across = np.array([-along[1], along[0], 0.0]) / np.linalg.norm(along[:2])
+        return GraspPart(centre, centre[2] + size[0], float(size[0]), (tuple(across),))
+    if kind in (mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_SPHERE):
+        height = size[1] if kind == mujoco.mjtGeom.mjGEOM_CYLINDER else size[0]
+        others = [model.geom_pos[k][:2] - centre[:2] for k in geoms if k != g]
+        axes = tuple(
+            a for a in (_X_AXIS, _Y_AXIS) if all(abs(np.dot(a[:2], o)) < 0.5 * np.linalg.norm(o) for o in others)
+        )
+        return GraspPart(centre, centre[2] + height, float(size[0]), axes or (_X_AXIS, _Y_AXIS))
+    raise ValueError(f"no grasp rule for a {kind.name} geom (body {body!r})")
