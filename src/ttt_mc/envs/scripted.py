@@ -63,7 +63,7 @@ GRIP_OPEN, GRIP_CLOSE = 1.0, -1.0
 DOWN, UP, TOWARDS_CABINET = (0.0, 0.0, -1.0), (0.0, 0.0, 1.0), (-1.0, 0.0, 0.0)  # world directions
 TOP_DOWN_CLOSING = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))  # a cube is gripped across either pair of faces
 PULL_LEAD = 0.02  # metres: how far ahead of the drawer handle the grasp point is aimed while pulling
-FRANKA_GRASP_DEPTH = 0.02  # the fingertip midpoint goes at most this far below the top of a tall object
+FRANKA_GRASP_DEPTH = 0.0225  # the fingertip midpoint goes at most this far below the top of a tall object
 KUKA_GRASP_DEPTH = 0.035  # the Allegro pinch point likewise (the palm stays above the object)
 
 
@@ -262,6 +262,7 @@ class _GraspPolicy(_ArmPolicy):
 
     at_target = AT_TARGET  # grasp-point tolerance before closing
     keep_orientation_while_carrying = True
+    held_reach = 0.0  # metres from the tracked point of the carried thing to where it is grasped
 
     def reset(self) -> None:
         super().reset()
@@ -273,8 +274,9 @@ class _GraspPolicy(_ArmPolicy):
     def _hand(self, closed: bool) -> float | np.ndarray:
         return GRIP_CLOSE if closed else GRIP_OPEN
 
-    def _step_phase(self, here: np.ndarray, grasp: np.ndarray, pre: np.ndarray) -> None:
-        """Advance the state machine from the current grasp point ``here``."""
+    def _step_phase(self, here: np.ndarray, grasp: np.ndarray, pre: np.ndarray, held: np.ndarray) -> None:
+        """Advance the state machine from the current grasp point ``here``; ``held`` is the tracked point of
+        what is carried, which the grasp point stays within ``self.held_reach + LOST_GRASP`` of."""
         aligned = np.linalg.norm(rotation_error(self.ik.hand_rotation(), self.rot)) < ALIGNED
         if self.phase is Phase.APPROACH and aligned and np.linalg.norm(here - pre) < AT_TARGET:
             self.phase = Phase.DESCEND
@@ -284,7 +286,7 @@ class _GraspPolicy(_ArmPolicy):
             self.closing_steps += 1
             if self.closing_steps >= CLOSE_STEPS:
                 self.phase = Phase.CARRY
-        elif self.phase is Phase.CARRY and np.linalg.norm(here - grasp) > LOST_GRASP:
+        elif self.phase is Phase.CARRY and np.linalg.norm(here - held) > self.held_reach + LOST_GRASP:
             self.phase = Phase.APPROACH
 
     def _grasp_act(
@@ -293,13 +295,18 @@ class _GraspPolicy(_ArmPolicy):
         grasp: np.ndarray,
         pre: np.ndarray,
         carry_to: Callable[[np.ndarray], np.ndarray],
+        held: np.ndarray | None = None,
     ) -> np.ndarray:
-        """One step: grasp at ``grasp`` coming from ``pre``, then move the grasp point to ``carry_to(here)``."""
+        """One step: grasp at ``grasp`` coming from ``pre``, then move the grasp point to ``carry_to(here)``.
+
+        ``held`` (default ``grasp``) is the tracked point of the carried thing: a tall box held near its top
+        tilts in the fingers, so its grasp point moves about its centre while it is still held.
+        """
         self.ik.load(unscale_q(state[: self.robot.num_dofs], self.robot))
         if self.rot is None:
             self.rot = self._orientation(self.ik.hand_rotation())
         here = self.ik.grasp_point()
-        self._step_phase(here, grasp, pre)
+        self._step_phase(here, grasp, pre, grasp if held is None else held)
         carrying = self.phase is Phase.CARRY
         pos = {Phase.APPROACH: pre, Phase.DESCEND: grasp, Phase.CLOSE: grasp}.get(self.phase)
         if carrying:
@@ -393,7 +400,7 @@ class PickPlacePolicy(_GraspPolicy):
     """Grasp the object's graspable part, then carry it so that the object's centre reaches a destination.
 
     ``destination(state)`` gives the place point: the goal height above the object (Pick) or the goal sphere
-    (Move). The grasp point is the part's centre, lowered no further than ``hand.depth`` below its top (a
+    (Move). The grasp point is the part's centre, but never more than ``hand.depth`` below the part's top (a
     tall box is held near its top, the palm above it). Once the object is held, the hand orientation is left
     free: a top-down hand cannot reach the far, high goals of FrankaMove (the wrist would be out of reach).
     """
@@ -412,7 +419,8 @@ class PickPlacePolicy(_GraspPolicy):
         super().__init__(model, robot, sites=hand.sites, posture=hand.posture)
         self.object_slice, self.destination, self.hand = object_slice, destination, hand
         self.offset = part.centre.copy()
-        self.offset[2] = min(part.centre[2], part.top - hand.depth)
+        self.offset[2] = max(part.centre[2], part.top - hand.depth)
+        self.held_reach = float(np.linalg.norm(self.offset))
         self.closing_axes = part.closing_axes
 
     def _orientation(self, current: np.ndarray) -> np.ndarray:
@@ -426,7 +434,7 @@ class PickPlacePolicy(_GraspPolicy):
         offset = self.destination(state) - obj  # move the object there, wherever it sits in the grasp
         grasp = obj + self.offset
         pre = grasp + (0.0, 0.0, APPROACH_HEIGHT)
-        return self._grasp_act(state, grasp, pre, lambda here: here + offset)
+        return self._grasp_act(state, grasp, pre, lambda here: here + offset, held=obj)
 
 
 class DrawerPolicy(_GraspPolicy):
