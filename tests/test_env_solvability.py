@@ -28,7 +28,7 @@ MIN_SUCCESS = 7 / 8  # the controller is reliable, not perfect: one slip in eigh
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    "name", ["franka_reach", "franka_pick", "franka_move", "franka_cabinet", "kuka_pick", "kuka_move"]
+    "name", ["franka_reach", "franka_pick", "franka_move", "franka_cabinet", "kuka_pick", "kuka_move", "kuka_cabinet"]
 )
 def test_scripted_controller_solves(name: str) -> None:
     env = make_env(name, 8, pixels=False, seed=0)

@@ -32,7 +32,7 @@ from tensordict import TensorDictBase
 from torchrl.envs.utils import step_mdp
 
 from ttt_mc.envs import constants as C
-from ttt_mc.envs.assets import kuka
+from ttt_mc.envs.assets import cabinet, kuka
 from ttt_mc.envs.assets.objects import GraspPart, grasp_part
 from ttt_mc.envs.robot import RobotDescription
 from ttt_mc.envs.tasks.pick import FRANKA_GOAL_HEIGHT as PICK_GOAL_HEIGHT
@@ -65,6 +65,8 @@ TOP_DOWN_CLOSING = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))  # a cube is gripped acros
 PULL_LEAD = 0.02  # metres: how far ahead of the drawer handle the grasp point is aimed while pulling
 FRANKA_GRASP_DEPTH = 0.0225  # the fingertip midpoint goes at most this far below the top of a tall object
 KUKA_GRASP_DEPTH = 0.035  # the Allegro pinch point likewise (the palm stays above the object)
+# Half extent of the drawer handle bar (14 x 21 mm) along the Kuka's 45 deg pinch axis.
+KUKA_HANDLE_HALF_DIAGONAL = (cabinet.HANDLE_BAR_DEPTH + cabinet.HANDLE_Z[1] - cabinet.HANDLE_Z[0]) / (2 * math.sqrt(2))
 
 
 def _unit(v: Sequence[float]) -> np.ndarray:
@@ -438,16 +440,35 @@ class PickPlacePolicy(_GraspPolicy):
 
 
 class DrawerPolicy(_GraspPolicy):
-    """Grasp the drawer handle from the front (fingers closing vertically), then pull it open along +x."""
+    """Grasp the drawer handle from the front, then pull it open along +x.
+
+    Franka: the gripper approaches towards the cabinet, fingers closing vertically. Kuka (``hand`` an
+    :class:`AllegroGrasp`): the palm faces the cabinet and the floor at 45 deg, fingers up and forward, so the
+    fingertips close on the back of the bar's top and the thumb under its front: pulling then presses the
+    bar into the fingertips rather than sliding it out of a pinch.
+    """
 
     at_target = 0.004  # the bar is only 14 mm deep: close the fingers only once they are well around it
 
-    def __init__(self, model: mujoco.MjModel, robot: RobotDescription, handle_slice: slice) -> None:
-        super().__init__(model, robot, posture=FRANKA_READY_POSTURE)
-        self.handle_slice = handle_slice
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        robot: RobotDescription,
+        handle_slice: slice,
+        hand: ParallelGripper | AllegroGrasp | None = None,
+    ) -> None:
+        hand = hand or ParallelGripper()
+        super().__init__(model, robot, sites=hand.sites, posture=FRANKA_READY_POSTURE if hand.posture else None)
+        self.handle_slice, self.hand = handle_slice, hand
+        self.keep_orientation_while_carrying = not isinstance(hand, AllegroGrasp)
 
     def _orientation(self, current: np.ndarray) -> np.ndarray:
+        if isinstance(self.hand, AllegroGrasp):
+            return mount_frame(palm=(-1.0, 0.0, -1.0), fingers=(-1.0, 0.0, 1.0))
         return closest_frame(current, TOWARDS_CABINET, [UP])
+
+    def _hand(self, closed: bool) -> float | np.ndarray:
+        return self.hand.command(closed)
 
     def __call__(self, state: np.ndarray) -> np.ndarray:
         handle = state[self.handle_slice]
@@ -471,6 +492,9 @@ def _policy_factories(model: mujoco.MjModel, robot: RobotDescription) -> dict[st
         "kuka_reach": lambda: ReachPolicy(model, robot, goal, sites=robot.fingertip_sites[:1]),  # index tip
         "franka_cabinet": lambda: DrawerPolicy(model, robot, handle_slice=_slice(p + 6)),
     }
+    if robot.name == "kuka" and mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, cabinet.NAMES.handle_site) >= 0:
+        bar = AllegroGrasp(model, robot, KUKA_HANDLE_HALF_DIAGONAL)
+        factories["kuka_cabinet"] = lambda: DrawerPolicy(model, robot, _slice(p + 15), bar)  # after palm, 4 tips
     if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT) < 0:
         return factories
     part = grasp_part(model, OBJECT)
