@@ -1,7 +1,7 @@
 """Each task can be solved: the scripted controller (privileged oracle state) meets the success rule.
 
 The solvability runs are slow-marked (a few seconds each; 8 envs per task, 300 of the episode's steps); the
-IK building blocks and the objects' grasp parts are checked directly. KukaCabinet is not solved yet.
+IK building blocks and the objects' grasp parts are checked directly.
 """
 
 from __future__ import annotations

@@ -54,7 +54,7 @@ KUKA_HAND_ARMATURE = 0.003  # kg m^2; trades chatter at the 0.7 Nm clamp against
 KUKA_GRASP_TILT = 0.45  # rad the palm is pitched from level: a level palm cannot reach x > 0.45 at table height
 KUKA_OPEN_FINGER = (0.0, 0.0, 0.0, 0.0)  # index/middle/ring joints 0..3 while approaching (straight)
 KUKA_OPEN_THUMB = (1.5, 0.0, 0.0, 0.3)  # thumb rotated into opposition, not flexed
-KUKA_SQUEEZE_THUMB = (1.5, 0.0, 1.3, 0.5)  # thumb target past any object: it presses at its 0.7 Nm limit
+KUKA_SQUEEZE_THUMB = (1.5, 0.0, 1.3, 0.0)  # thumb target past any object: it presses at its 0.7 Nm limit
 KUKA_DISTAL_RATIO = 0.3  # finger joints 2 and 3 flex this fraction of joint 1 (a slightly curled finger)
 KUKA_FINGER_WALL_GAP = 0.005  # m short of the object's far face: fingers hold there, unsaturated
 

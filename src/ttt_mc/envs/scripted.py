@@ -53,8 +53,10 @@ MAX_CART_STEP = 0.02  # metres: the position error used per step is clipped to t
 CARRY_MAX_STEP = 0.008  # slower while holding something, so it does not slip out of the fingers
 LEAD = 4.0  # drive target = q + LEAD * dq, compensating the PD drive's lag (see module docstring)
 
-APPROACH_HEIGHT = 0.1  # pre-grasp point above the object
+APPROACH_HEIGHT = 0.1  # pre-grasp point above the object's centre
+APPROACH_CLEARANCE = 0.04  # ...but at least this far above the grasp point (a tall box, held near its top)
 PRE_PULL_DISTANCE = 0.1  # pre-grasp point in front of the drawer handle
+KUKA_PRE_PULL_DISTANCE = 0.05  # nearer for the Kuka: 0.1 m in front of a low, near handle folds its elbow to the limit
 AT_TARGET = 0.012  # metres: close enough to move to the next phase
 ALIGNED = 0.15  # radians: hand orientation close enough to descend
 CLOSE_STEPS = 15  # control steps with the gripper closing before lifting (0.04 m at 0.0125 m/step + squeeze)
@@ -435,7 +437,8 @@ class PickPlacePolicy(_GraspPolicy):
         obj = state[self.object_slice]
         offset = self.destination(state) - obj  # move the object there, wherever it sits in the grasp
         grasp = obj + self.offset
-        pre = grasp + (0.0, 0.0, APPROACH_HEIGHT)
+        # Above a tall object a pre-grasp point 0.1 m over the grasp point is out of the Franka's top-down reach.
+        pre = grasp + (0.0, 0.0, max(APPROACH_HEIGHT - self.offset[2], APPROACH_CLEARANCE))
         return self._grasp_act(state, grasp, pre, lambda here: here + offset, held=obj)
 
 
@@ -460,7 +463,9 @@ class DrawerPolicy(_GraspPolicy):
         hand = hand or ParallelGripper()
         super().__init__(model, robot, sites=hand.sites, posture=FRANKA_READY_POSTURE if hand.posture else None)
         self.handle_slice, self.hand = handle_slice, hand
-        self.keep_orientation_while_carrying = not isinstance(hand, AllegroGrasp)
+        allegro = isinstance(hand, AllegroGrasp)
+        self.keep_orientation_while_carrying = not allegro
+        self.pre_pull = KUKA_PRE_PULL_DISTANCE if allegro else PRE_PULL_DISTANCE
 
     def _orientation(self, current: np.ndarray) -> np.ndarray:
         if isinstance(self.hand, AllegroGrasp):
@@ -475,7 +480,7 @@ class DrawerPolicy(_GraspPolicy):
         # Aim just ahead of the handle, never of the hand: a target that runs away from a lagging drawer
         # would slide the fingers off the bar. The drawer stops at its limit.
         pull_to = handle + (PULL_LEAD, 0.0, 0.0)
-        pre = handle + (PRE_PULL_DISTANCE, 0.0, 0.0)
+        pre = handle + (self.pre_pull, 0.0, 0.0)
         return self._grasp_act(state, handle, pre, lambda here: pull_to)
 
 
