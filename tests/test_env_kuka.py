@@ -416,3 +416,14 @@ def test_kuka_pick_options_and_self_collision():
     g = reach.model.body("iiwa7_link_2").geomadr[0]
     assert not reach.model.geom_conaffinity[g] & reach.model.geom_contype[g], "KukaReach does not"
     reach.close()
+
+
+def test_thumb_swings_into_opposition_with_self_collision():
+    """The thumb must reach its opposed pose (thumb_joint_0 = 1.5) past the palm and the mount: with our
+    primitive palm it used to stall at ~0.4 rad against them, and no grasp could close."""
+    model, robot = _build(self_collision=True)
+    q = _default_q(robot)
+    data = _at_pose(model, robot, q)
+    data.actuator("act_thumb_joint_0").ctrl[0] = 1.5
+    mujoco.mj_step(model, data, nstep=int(1.0 / model.opt.timestep))
+    assert data.joint("thumb_joint_0").qpos[0] > 1.45

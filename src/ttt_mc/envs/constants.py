@@ -47,14 +47,27 @@ GRASP_IMPRATIO = 10.0
 DRAWER_DENSITY = 500.0  # wood-like; the drawer slides horizontally, so only its inertia matters
 
 # --- Kuka drive (spec 1.3 table; armatures are ours) ----------------------------------------------------------
+# Known from PixMC's kuka_*.py and kuka_allegro.urdf (the gains and efforts live in assets/kuka.py):
+#   every Allegro joint: effort 0.7 Nm (the task's override of the URDF's 0.35), stiffness 600/600/600/1000
+#   (index, middle, ring joints 0..3) and 1000/1000/1000/600 (thumb), damping 15/20/15/15 and 30/20/20/15;
+#   velocity limit 6.283 rad/s. Contact friction: Isaac Gym's default 1.0 (the URDF's <gazebo> mu 0.2 tags are
+#   Gazebo-only), which FRICTION matches. PhysX ran TGS with 12 position / 1 velocity iterations at one 1/60 s
+#   step, contact offset 5 mm (scripted grasps here rely on MuJoCo settings instead: GRASP_IMPRATIO).
+# URDF joint friction (Coulomb, Nm), not applied: index/middle/ring 0.052, 0.015, 0.006, 0.023 (joints 0..3),
+#   thumb 0.035, arm 0.025. Whether Isaac Gym's PhysX honours it is unknown; it is under 8 % of the 0.7 Nm
+#   effort, the scripted grasps do not need it, and as MuJoCo frictionloss it costs ~20 % of Kuka sim speed.
 KUKA_ARM_ARMATURE = 0.05  # kg m^2; below ~0.01 the 40 Nm wrist drives chatter at their clamp
-KUKA_HAND_ARMATURE = 0.003  # kg m^2; trades chatter at the 0.7 Nm clamp against tracking lag
+# kg m^2; trades chatter at the 0.7 Nm clamp against tracking lag. Of the order of the URDF's identified
+# Allegro rotor inertias (0.0035-0.0043, index finger), which PixMC does not load (they are a comment there).
+KUKA_HAND_ARMATURE = 0.003
 
 # --- Kuka scripted grasp (ours: how the scripted controller uses the Allegro hand, scripted.AllegroGrasp) -----
 KUKA_GRASP_TILT = 0.45  # rad the palm is pitched from level: a level palm cannot reach x > 0.45 at table height
 KUKA_OPEN_FINGER = (0.0, 0.0, 0.0, 0.0)  # index/middle/ring joints 0..3 while approaching (straight)
 KUKA_OPEN_THUMB = (1.5, 0.0, 0.0, 0.3)  # thumb rotated into opposition, not flexed
-KUKA_SQUEEZE_THUMB = (1.5, 0.0, 1.3, 0.0)  # thumb target past any object: it presses at its 0.7 Nm limit
+# Thumb target past any object: it presses at its 0.7 Nm limit. Its tip joint stays straight so the tip sweeps
+# through the pinch point (a flexed tip curls over a can and slips off it).
+KUKA_SQUEEZE_THUMB = (1.5, 0.0, 1.3, 0.0)
 KUKA_DISTAL_RATIO = 0.3  # finger joints 2 and 3 flex this fraction of joint 1 (a slightly curled finger)
 KUKA_FINGER_WALL_GAP = 0.005  # m short of the object's far face: fingers hold there, unsaturated
 

@@ -19,9 +19,14 @@ Choices where Isaac Gym has no direct MuJoCo equivalent (the tests check the con
   ``damping`` would sit outside the clamp and cap the 0.7 Nm fingers at 0.05 rad/s). The scene's
   ``implicitfast`` integrator makes kv implicit; joint armature (``KUKA_*_ARMATURE`` in constants.py, PhysX
   used none) keeps the effort-clamped low-inertia joints from chattering at dt = 1/240 s.
-* **URDF joint friction/damping** are ignored (PixMC overrides damping with the drive value).
+* **URDF joint friction/damping** are ignored (PixMC overrides damping with the drive value; the friction
+  values and why they are left out are in constants.py).
+* **Grasp site** ``palm_grasp`` in ``allegro_mount``: the point in front of the palm where the fingers and the
+  opposed thumb meet (a site only: no physics); the scripted controller puts objects there.
 * **Self-collision**: off by default (KukaReach's collision filter 1); ``self_collision=True`` gives filter 0
-  (the other Kuka tasks). Palm/proximal-link pairs that overlap by construction are excluded.
+  (the other Kuka tasks). Palm/proximal-link pairs that overlap by construction are excluded, and so is the
+  thumb's second link against the palm and the mount, which our boxes make fuller than the real palm:
+  otherwise the thumb cannot swing into opposition (see ``_EXCLUDED_PAIRS``).
 * **Wrist camera** in ``allegro_mount``: spec 1.6 orientation, the Franka's fovy (square pixels). Its offset
   (0.05, 0, 0.02) is *not* scaled: a camera is not part of the scaled actor in Isaac Gym, and the reference
   fingertip rows fit better unscaled (mean tip row 92.3 unscaled, 94.7 scaled, reference 93.1).
@@ -44,7 +49,7 @@ CAMERA_NAME = "kuka_wrist"
 CAMERA_POS = (0.05, 0.0, 0.02)  # allegro_mount frame, metres, not scaled (see module docstring)
 CAMERA_XYAXES = (0.0, -1.0, 0.0, -1.0, 0.0, 0.0)
 GRASP_SITE = "palm_grasp"
-GRASP_SITE_POS = (0.09, 0.0, 0.155)  # allegro_mount frame, metres
+GRASP_SITE_POS = (0.09, 0.0, 0.155)  # allegro_mount frame, metres: fingers' and opposed thumb's meeting point
 
 ARM_JOINTS = tuple(f"iiwa7_joint_{i}" for i in range(1, 8))
 FINGERS = ("index", "middle", "ring", "thumb")
