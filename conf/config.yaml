@@ -8,7 +8,7 @@ defaults:
 
 seed: 0
 device: auto          # auto | cpu | cuda | cuda:N
-resume: null          # path of a run folder (or its checkpoint.pt) to continue
+resume: null          # a run folder to continue (it holds config.yaml and checkpoint.pt)
 progress: true        # tqdm progress bar
 autocast: true        # bf16 autocast for the encoder where the hardware multiplies bf16 fast
 

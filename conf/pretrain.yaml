@@ -5,6 +5,9 @@ defaults:
   - encoder: vit_tiny
   - _self_
 
+encoder:
+  img_size: 224  # pre-training resolution (training uses scale.image_size)
+
 data:
   folder: null  # ImageNet-style folder (recursive jpg/png); null = scikit-image's sample photographs
 

@@ -5,7 +5,14 @@ import os
 import pytest
 import torch
 
-from ttt_mc.models import CheckpointError, build_encoder, build_mae, save_mae_checkpoint
+from ttt_mc.models import (
+    CheckpointError,
+    build_encoder,
+    build_encoder_with_info,
+    build_mae,
+    build_mae_with_info,
+    save_mae_checkpoint,
+)
 from ttt_mc.models.checkpoints import BUILTIN_PATH, resize_pos_embed
 from ttt_mc.models.mae import sincos_pos_embed
 
@@ -39,9 +46,10 @@ def assert_same_weights(a, b):
 def test_official_full_checkpoint_loads_encoder_and_decoder(tmp_path):
     source = tiny_mae(seed=1)
     path = write(tmp_path, "mae_pretrain_vit_tiny_full.pth", source.state_dict(), epoch=3)
-    loaded = build_mae("vit_tiny", path, img_size=IMG, patch_size=PATCH, **TINY)
+    loaded, info = build_mae_with_info("vit_tiny", path, img_size=IMG, patch_size=PATCH, **TINY)
     assert_same_weights(loaded, source)
-    assert loaded.checkpoint_info.format == "mae" and loaded.checkpoint_info.has_decoder
+    assert info.format == "mae" and info.has_decoder
+    assert not hasattr(loaded, "checkpoint_info"), "metadata is returned, not attached to the module"
 
 
 def test_encoder_only_checkpoint_into_encoder_and_into_mae(tmp_path):
@@ -50,17 +58,17 @@ def test_encoder_only_checkpoint_into_encoder_and_into_mae(tmp_path):
     encoder = build_encoder("vit_tiny", path, img_size=IMG, patch_size=PATCH, **TINY)
     assert_same_weights(encoder, source.encoder)
     with pytest.warns(UserWarning, match="no decoder weights.*warmup_decoder"):
-        mae = build_mae("vit_tiny", path, img_size=IMG, patch_size=PATCH, **TINY)
-    assert not mae.checkpoint_info.has_decoder
+        mae, info = build_mae_with_info("vit_tiny", path, img_size=IMG, patch_size=PATCH, **TINY)
+    assert not info.has_decoder
     assert_same_weights(mae.encoder, source.encoder)
 
 
 def test_full_checkpoint_into_encoder_ignores_decoder(tmp_path):
     source = tiny_mae(seed=1)
     path = write(tmp_path, "full.pth", source.state_dict())
-    encoder = build_encoder("vit_tiny", path, img_size=IMG, patch_size=PATCH, **TINY)
+    encoder, info = build_encoder_with_info("vit_tiny", path, img_size=IMG, patch_size=PATCH, **TINY)
     assert_same_weights(encoder, source.encoder)
-    assert "decoder_pred.weight" in encoder.checkpoint_info.ignored_keys
+    assert "decoder_pred.weight" in info.ignored_keys
 
 
 @pytest.mark.parametrize("prefix", ["model.", "module.model."])
@@ -68,9 +76,9 @@ def test_mae_lite_prefixes(tmp_path, prefix):
     source = tiny_mae(seed=2)
     state = {prefix + k: v for k, v in source.state_dict().items()}
     path = write(tmp_path, "mae_tiny_400e.pth.tar", state, start_epoch=400)
-    loaded = build_mae("vit_tiny", path, img_size=IMG, patch_size=PATCH, **TINY)
+    loaded, info = build_mae_with_info("vit_tiny", path, img_size=IMG, patch_size=PATCH, **TINY)
     assert_same_weights(loaded, source)
-    assert loaded.checkpoint_info.format == "mae-lite"
+    assert info.format == "mae-lite"
 
 
 def test_mvp_checkpoint_ignores_head_and_fc_norm(tmp_path):
@@ -78,9 +86,8 @@ def test_mvp_checkpoint_ignores_head_and_fc_norm(tmp_path):
     state = encoder_keys(source.state_dict())
     state.update({"head.weight": torch.zeros(10, 32), "head.bias": torch.zeros(10), "fc_norm.weight": torch.ones(32)})
     path = write(tmp_path, "mae_pretrain_hoi_vit_small.pth", state)
-    encoder = build_encoder("vit_tiny", path, img_size=IMG, patch_size=PATCH, **TINY)
+    encoder, info = build_encoder_with_info("vit_tiny", path, img_size=IMG, patch_size=PATCH, **TINY)
     assert_same_weights(encoder, source.encoder)
-    info = encoder.checkpoint_info
     assert info.format == "timm/mvp" and info.ignored_keys == ["fc_norm.weight", "head.bias", "head.weight"]
 
 
@@ -134,8 +141,8 @@ def test_unreadable_files_are_named(tmp_path):
 def test_sincos_pos_embed_resized_to_the_same_places(tmp_path):
     """8x8 -> 4x4: each new token's embedding is most similar to an old token of the patch it covers."""
     path = write(tmp_path, "grid8.pth", tiny_mae(img_size=64).state_dict())
-    loaded = build_mae("vit_tiny", path, img_size=IMG, patch_size=PATCH, **TINY)
-    assert loaded.checkpoint_info.resized == {"pos_embed": (8, 4), "decoder_pos_embed": (8, 4)}
+    loaded, info = build_mae_with_info("vit_tiny", path, img_size=IMG, patch_size=PATCH, **TINY)
+    assert info.resized == {"pos_embed": (8, 4), "decoder_pos_embed": (8, 4)}
     new, old = loaded.encoder.pos_embed[0, 1:], sincos_pos_embed(32, 8)[1:]
     assert new.shape == (16, 32)
     nearest = (torch.nn.functional.normalize(new, dim=1) @ torch.nn.functional.normalize(old, dim=1).T).argmax(1)
@@ -178,11 +185,11 @@ def test_save_is_atomic_exact_and_optionally_half(tmp_path):
 
 def test_builtin_checkpoint_loads_and_is_small():
     assert BUILTIN_PATH.is_file() and BUILTIN_PATH.stat().st_size <= 12e6
-    mae = build_mae("vit_tiny", "builtin", img_size=64)
-    assert mae.checkpoint_info.has_decoder
-    encoder = build_encoder("vit_tiny", "builtin", img_size=224)  # pos-embed resized from 4x4
-    assert encoder.checkpoint_info.resized == {"pos_embed": (4, 14)}
-    with pytest.raises(ValueError, match="only for vit_tiny"):
+    assert build_mae_with_info("vit_tiny", "builtin", img_size=64)[1].has_decoder
+    _, info = build_encoder_with_info("vit_tiny", "builtin", img_size=224)  # pos-embed resized from 4x4
+    assert info.resized == {"pos_embed": (4, 14)}
+    assert build_mae_with_info("vit_tiny", None)[1] is None
+    with pytest.raises(CheckpointError, match="only for vit_tiny"):
         build_encoder("vit_small", "builtin")
 
 

@@ -39,19 +39,38 @@ def test_cli_trains_ttt_and_resumes(tmp_path):
     assert len((run_dir / "metrics.csv").read_text().splitlines()) == 1 + 3
 
 
+def assert_user_error(result: subprocess.CompletedProcess, *expected: str) -> None:
+    """Exit status 2, one ``error:`` line on stderr naming what was expected, no traceback."""
+    assert result.returncode == 2, result.stderr[-3000:]
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr[-3000:]
+    assert "Traceback" not in result.stderr and "expected" in lines[0]
+    for text in expected:
+        assert text in lines[0], lines[0]
+
+
 @pytest.mark.parametrize(
-    ("override", "valid"),
-    [("task=franka_fly", "franka_reach"), ("method=ttx", "mvp"), ("encoder=vit_huge", "vit_tiny")],
+    ("override", "expected"),
+    [
+        ("task=franka_fly", "franka_reach"),
+        ("method=ttx", "mvp"),
+        ("encoder=vit_huge", "vit_tiny"),
+        ("scale.num_envs=abc", "scale.num_envs='abc': expected a positive integer"),
+        ("scale.num_envs=100000000", "cpu memory"),
+    ],
 )
-def test_unknown_names_list_the_valid_ones(tmp_path, override, valid):
-    result = run_cli(override, *TINY, cwd=tmp_path)
-    assert result.returncode != 0
-    assert valid in result.stderr
+def test_bad_input_is_one_line_and_leaves_no_run_folder(tmp_path, override, expected):
+    assert_user_error(run_cli(*TINY, override, cwd=tmp_path), expected)
+    assert not (tmp_path / "runs").exists(), "refused before Hydra creates the run folder"
 
 
 def test_default_run_folder_and_resume_cannot_switch_task(tmp_path):
     assert run_cli("method=oracle", *TINY, cwd=tmp_path).returncode == 0
     (run_dir,) = (tmp_path / "runs").iterdir()
     assert run_dir.name.startswith("franka_reach_oracle_") and (run_dir / "checkpoint.pt").is_file()
-    result = run_cli(f"resume={run_dir}", "task=franka_pick", cwd=tmp_path)
-    assert result.returncode != 0 and "cannot resume" in result.stderr
+    before = {p.name: p.stat().st_mtime_ns for p in run_dir.rglob("*")}
+    assert_user_error(run_cli(f"resume={run_dir}", "task=franka_pick", cwd=tmp_path), "task=franka_pick: expected")
+    (run_dir / "checkpoint.pt").unlink()
+    assert_user_error(run_cli(f"resume={run_dir}", cwd=tmp_path), "expected a checkpoint.pt in it")
+    del before["checkpoint.pt"]
+    assert {p.name: p.stat().st_mtime_ns for p in run_dir.rglob("*")} == before, "the run folder is untouched"

@@ -9,7 +9,7 @@ import pytest
 import torch
 from PIL import Image
 
-from ttt_mc.models import CheckpointError, build_mae, save_mae_checkpoint
+from ttt_mc.models import CheckpointError, build_mae, build_mae_with_info, save_mae_checkpoint
 from ttt_mc.pretrain import PretrainSettings, pretrain, reconstruction_grid, warmup_decoder
 from ttt_mc.pretrain.data import ImagePool, crop_box, load_image_pool, sample_batch
 from ttt_mc.pretrain.reconstruction import reconstruct
@@ -129,13 +129,14 @@ def test_warmup_decoder_trains_only_the_decoder(tmp_path):
     state = {k: v for k, v in source.state_dict().items() if not k.startswith(("decoder_", "mask_token"))}
     torch.save({"model": state}, encoder_only)
     with pytest.warns(UserWarning, match="no decoder"):
-        mae = build_mae("vit_tiny", encoder_only, img_size=IMG, patch_size=8, **TINY)
+        mae, info = build_mae_with_info("vit_tiny", encoder_only, img_size=IMG, patch_size=8, **TINY)
     before = weights(mae)
     images = torch.stack(
         [sample_batch(ImagePool(smooth_images(), 128), 1, IMG, torch.Generator())[0] for _ in range(16)]
     )
     with pytest.warns(UserWarning, match=r"enc\.pth has no decoder.*encoder frozen"):
-        losses = warmup_decoder(mae, images, steps=30, lr=3e-3, batch_size=8, bf16=False)
+        reason = f"{info.path} has no decoder"
+        losses = warmup_decoder(mae, images, steps=30, lr=3e-3, batch_size=8, bf16=False, reason=reason)
     after = mae.state_dict()
     assert all(torch.equal(before[k], after[k]) for k in state)
     assert not torch.equal(before["decoder_pred.weight"], after["decoder_pred.weight"])
@@ -187,7 +188,7 @@ def test_hydra_cli_runs_and_rejects_bad_folder(tmp_path):
     )
     assert ok.returncode == 0, ok.stderr
     assert "throughput:" in ok.stdout and (tmp_path / "out" / "checkpoint-000002.pth").is_file()
-    assert build_mae("vit_tiny", tmp_path / "final.pth", img_size=32).checkpoint_info.has_decoder
+    assert build_mae_with_info("vit_tiny", tmp_path / "final.pth", img_size=32)[1].has_decoder
     bad = subprocess.run(
         [*common, f"data.folder={tmp_path / 'nowhere'}"], capture_output=True, text=True, env=env, timeout=120
     )

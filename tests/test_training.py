@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+from contextlib import closing
+
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
 from ttt_mc._paths import config_dir
+from ttt_mc.errors import ConfigError
 from ttt_mc.models import build_mae
-from ttt_mc.training import TrainingDiverged, train
+from ttt_mc.pretrain import warmup_decoder
+from ttt_mc.training import TrainingDiverged, builders, train
 from ttt_mc.training import ppo as ppo_module
 from ttt_mc.training.run_dir import RunDir
 
@@ -107,38 +111,51 @@ def test_nan_loss_stops_and_keeps_the_last_good_checkpoint(tmp_path, monkeypatch
 @pytest.mark.parametrize(
     ("override", "message"),
     [
-        ("scale.num_envs=0", "scale.num_envs must be a positive integer, got 0"),
-        ("scale.horizon=-3", "scale.horizon must be a positive integer, got -3"),
-        ("ppo.minibatches=3", "cannot be split into ppo.minibatches=3"),
-        ("scale.image_size=40", "40"),
-        ("encoder.checkpoint=/nonexistent/mae.pth", "/nonexistent/mae.pth"),
+        ("scale.num_envs=0", "scale.num_envs=0: expected a positive integer"),
+        ("scale.horizon=-3", "scale.horizon=-3: expected a positive integer"),
+        ("ppo.minibatches=3", "ppo.minibatches=3: expected a divisor of"),
+        ("scale.image_size=40", "scale.image_size=40: expected a multiple of vit_tiny's patch size 16"),
+        ("encoder.checkpoint=/nonexistent/mae.pth", "encoder.checkpoint='/nonexistent/mae.pth': .*not found"),
     ],
 )
 def test_bad_input_fails_before_work_starts(tmp_path, override, message):
-    with pytest.raises((ValueError, FileNotFoundError), match=message):
-        train(tiny_cfg("ttt", override), tmp_path)
-    assert not (tmp_path / "metrics.csv").exists()
+    with pytest.raises(ConfigError, match=message):
+        train(tiny_cfg("ttt", override), tmp_path / "run")
+    assert not (tmp_path / "run").exists(), "validated before the run folder is created"
 
 
-def test_encoder_only_checkpoint_gets_a_decoder_warm_up_before_ttt(tmp_path):
+def test_encoder_only_checkpoint_gets_a_decoder_warm_up_before_ttt(tmp_path, monkeypatch):
     state = build_mae("vit_tiny", img_size=32).state_dict()
     encoder_only = {k: v for k, v in state.items() if not k.startswith(("decoder_", "mask_token"))}
     path = tmp_path / "mae_pretrain_vit_tiny.pth"
     torch.save({"model": encoder_only}, path)
+    seen = {}
+
+    def spy(mae, frames, steps, **kwargs):
+        seen["before"] = {k: v.clone() for k, v in mae.state_dict().items()}
+        seen["losses"] = warmup_decoder(mae, frames, steps, **kwargs)
+        seen["after"] = {k: v.clone() for k, v in mae.state_dict().items()}
+        seen["frames"] = frames
+        return seen["losses"]
+
+    monkeypatch.setattr(builders, "warmup_decoder", spy)
     cfg = tiny_cfg(
         "ttt", f"encoder.checkpoint={path}", "method.ttt.decoder_warmup_steps=3", "method.ttt.decoder_warmup_frames=8"
     )
     with pytest.warns(UserWarning, match="warming up the MAE decoder.*has no decoder"):
         train(cfg, tmp_path / "run")
+    assert seen["frames"].shape == (8, 3, 32, 32) and seen["frames"].dtype == torch.uint8
+    assert len(seen["losses"]) == 3
+    encoder_before, decoder_before = split_state(seen["before"])
+    encoder_after, decoder_after = split_state(seen["after"])
+    assert_same(encoder_before, encoder_only)  # the checkpoint was loaded
+    assert_same(encoder_after, encoder_before)  # and stayed frozen during the warm-up
+    assert any(not torch.equal(decoder_after[k], decoder_before[k]) for k in decoder_before), "the decoder trained"
 
 
 @pytest.mark.parametrize("task", ["franka_pick", "kuka_move"])
 def test_task_variant_overrides_reach_the_scene(task):
-    from ttt_mc.training.builders import build_env, task_options
-
-    cfg = tiny_cfg("oracle", f"task={task}", "task.distractor=color", "task.object=mug")
-    assert task_options(cfg.task) == {"distractor": "color", "object": "mug"}
-    env = build_env(cfg)
-    bodies = {env.base_env.model.body(i).name for i in range(env.base_env.model.nbody)}
-    env.close()
+    cfg = tiny_cfg("oracle", f"task={task}", "task.env.distractor=color", "task.env.object=mug")
+    with closing(builders.build_env(cfg)) as env:
+        bodies = {env.base_env.model.body(i).name for i in range(env.base_env.model.nbody)}
     assert any("distractor" in name for name in bodies), sorted(bodies)

@@ -2,4 +2,4 @@
 # (official MAE / MAE-Lite / MVP format).
 name: vit_large
 checkpoint: null
-img_size: 224
+# MVP's vitl-256-mae-egosoup checkpoint loads here too (its 16 x 16 position grid is resized).

@@ -2,4 +2,3 @@
 # (official MAE / MAE-Lite / MVP format).
 name: vit_small
 checkpoint: null
-img_size: 224

@@ -2,4 +2,4 @@
 # (official MAE / MAE-Lite / MVP format), or "builtin" (the packaged natural-image MAE).
 name: vit_tiny
 checkpoint: builtin
-img_size: 224  # pre-training resolution; training builds the encoder at scale.image_size
+# Training builds the encoder at the wrist-camera resolution, scale.image_size (pos-embeddings resized).

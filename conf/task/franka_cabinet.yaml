@@ -3,3 +3,5 @@ name: franka_cabinet
 iterations: 1000
 lr_state: 1.0e-3
 lr_pixels: 1.0e-3
+env:                 # scene options (make_env); null: the plain task's
+  episode_length: null

@@ -3,5 +3,7 @@ name: franka_move
 iterations: 2000
 lr_state: 1.0e-3
 lr_pixels: 1.5e-3
-distractor: null   # null | color | shape | size
-object: null       # null | cube | box | can | mug | banana
+env:                 # scene options (make_env); null: the plain task's
+  episode_length: null
+  distractor: null   # null | color | shape | size
+  object: null       # null | cube | box | can | mug | banana

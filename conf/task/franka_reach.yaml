@@ -3,3 +3,5 @@ name: franka_reach
 iterations: 500
 lr_state: 1.0e-3
 lr_pixels: 1.0e-3
+env:                 # scene options (make_env); null: the plain task's
+  episode_length: null

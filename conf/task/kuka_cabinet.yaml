@@ -3,3 +3,5 @@ name: kuka_cabinet
 iterations: 1000
 lr_state: 5.0e-4
 lr_pixels: 5.0e-4
+env:                 # scene options (make_env); null: the plain task's
+  episode_length: null

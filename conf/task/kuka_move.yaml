@@ -3,5 +3,7 @@ name: kuka_move
 iterations: 2000
 lr_state: 5.0e-4
 lr_pixels: 5.0e-4
-distractor: null   # null | color | shape | size
-object: null       # null | cube | box | can | mug | banana
+env:                 # scene options (make_env); null: the plain task's
+  episode_length: null
+  distractor: null   # null | color | shape | size
+  object: null       # null | cube | box | can | mug | banana

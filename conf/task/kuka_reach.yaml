@@ -3,3 +3,5 @@ name: kuka_reach
 iterations: 500
 lr_state: 5.0e-4
 lr_pixels: 1.5e-3
+env:                 # scene options (make_env); null: the plain task's
+  episode_length: null

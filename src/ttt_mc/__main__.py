@@ -2,25 +2,40 @@
 
 ``resume=RUN_FOLDER`` continues a run with the configuration saved in that folder; dotted overrides given
 with it (``scale.iterations=300``) are applied on top, group choices (``task=...``) must match the saved run.
+
+The command line is composed and validated before Hydra creates the run folder, so bad input (an unknown
+name, a value of the wrong type or range, a missing or foreign checkpoint, a run that cannot fit in memory)
+leaves nothing behind; it is reported as one ``error:`` line on stderr with exit status 2
+(``HYDRA_FULL_ERROR=1`` shows the traceback instead).
 """
 
 from __future__ import annotations
 
+import os
+import sys
+
 import hydra
+from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
+from hydra.errors import HydraException, MissingConfigException
 from omegaconf import DictConfig, OmegaConf
 
 from ttt_mc._paths import config_dir
+from ttt_mc.errors import ConfigError, UserError
 
-# hydra.run.dir: a resumed run writes into the folder it continues, a new run into runs/<task>_<method>_<time>.
-OmegaConf.register_new_resolver("resume_or", lambda resume, default: default if resume is None else resume)
+USER_ERROR_STATUS = 2
+
+
+def resume_or(resume: str | None, default: str) -> str:
+    """``hydra.run.dir``: a resumed run writes into the folder it continues, a new run into ``default``."""
+    return default if resume is None else resume
 
 
 def resumed_config(cfg: DictConfig, overrides: list[str]) -> DictConfig:
     """The saved config of ``cfg.resume`` with the command line's dotted overrides applied."""
-    from ttt_mc.training.run_dir import RunDir
+    from ttt_mc.training.config import saved_run_config
 
-    saved = RunDir(cfg.resume).load_config()
+    saved = saved_run_config(cfg.resume)
     dotted = []
     for override in overrides:
         key, _, value = override.lstrip("+~").partition("=")
@@ -28,7 +43,9 @@ def resumed_config(cfg: DictConfig, overrides: list[str]) -> DictConfig:
             continue
         if "." not in key:
             if key in saved and isinstance(saved[key], DictConfig) and saved[key].get("name") != value:
-                raise ValueError(f"cannot resume {cfg.resume} with {key}={value}: it was run with {saved[key].name}")
+                raise ConfigError(
+                    f"{key}={value}: expected {saved[key].name}, the {key} of the run in resume={cfg.resume!r}"
+                )
             continue
         dotted.append(f"{key}={value}")
     merged = OmegaConf.merge(saved, OmegaConf.from_dotlist(dotted))
@@ -36,19 +53,71 @@ def resumed_config(cfg: DictConfig, overrides: list[str]) -> DictConfig:
     return merged
 
 
+def _one_line(error: BaseException) -> str:
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    if error.__cause__ is not None:
+        lines += [line.strip() for line in str(error.__cause__).splitlines()[:1] if line.strip()]
+    return " ".join(lines)
+
+
+def compose_command_line(overrides: list[str]) -> DictConfig:
+    """The config that ``python -m ttt_mc OVERRIDES`` trains with, composed as Hydra composes it."""
+    job_overrides = [o for o in overrides if not o.lstrip("+~").startswith("hydra.")]
+    try:
+        with initialize_config_dir(str(config_dir()), version_base=None):
+            cfg = compose("config", overrides=job_overrides)
+    except MissingConfigException as error:
+        if error.missing_cfg_file and "/" in error.missing_cfg_file and error.options:
+            group, name = error.missing_cfg_file.rsplit("/", 1)
+            raise ConfigError(f"{group}={name}: unknown {group}; expected one of {', '.join(error.options)}") from None
+        raise ConfigError(_one_line(error)) from None
+    except HydraException as error:
+        raise ConfigError(_one_line(error)) from None
+    return resumed_config(cfg, job_overrides) if cfg.resume else cfg
+
+
+def check_command_line(arguments: list[str]) -> None:
+    """Validate a plain run's configuration; flags (``--help``, ``--cfg``, ``-m``) are left to Hydra."""
+    if any(argument.startswith("-") for argument in arguments):
+        return
+    from ttt_mc.training.config import validate_config
+
+    validate_config(compose_command_line(arguments))
+
+
+def _report(error: UserError) -> None:
+    if os.environ.get("HYDRA_FULL_ERROR") == "1":
+        raise error
+    print(f"error: {error}", file=sys.stderr)
+    sys.exit(USER_ERROR_STATUS)
+
+
 @hydra.main(config_path=str(config_dir()), config_name="config", version_base=None)
-def main(cfg: DictConfig) -> None:
+def train_app(cfg: DictConfig) -> None:
     from ttt_mc.training import train  # heavy imports after Hydra has parsed the command line
 
     run_dir = HydraConfig.get().runtime.output_dir
-    if cfg.resume:
-        cfg, run_dir = resumed_config(cfg, list(HydraConfig.get().overrides.task)), cfg.resume
-    rows = train(cfg, run_dir)
+    try:
+        if cfg.resume:
+            cfg, run_dir = resumed_config(cfg, list(HydraConfig.get().overrides.task)), cfg.resume
+        rows = train(cfg, run_dir)
+    except UserError as error:
+        _report(error)
     last = rows[-1] if rows else {}
     print(
         f"run folder: {run_dir}\n"
         f"frames={last.get('frames', 0)} success_rate={last.get('success_rate', 0.0):.3f} fps={last.get('fps', 0.0)}"
     )
+
+
+def main() -> None:
+    """The CLI: register the run-folder resolver, check the command line, then run the Hydra app."""
+    OmegaConf.register_new_resolver("resume_or", resume_or, replace=True)
+    try:
+        check_command_line(sys.argv[1:])
+    except UserError as error:
+        _report(error)
+    train_app()
 
 
 if __name__ == "__main__":

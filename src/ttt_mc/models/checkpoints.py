@@ -30,6 +30,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from ttt_mc._io import atomic_torch_save
+from ttt_mc.errors import UserError
 from ttt_mc.models.mae import MaskedAutoencoderViT, ViTEncoder, ViTSize, sincos_pos_embed, vit_size
 
 log = logging.getLogger(__name__)
@@ -43,7 +44,7 @@ WRAPPER_PREFIXES = {"module.model.": "mae-lite", "model.": "mae-lite", "module."
 SINCOS_MATCH_ATOL = 2e-3  # fp16-saved sin-cos values still match
 
 
-class CheckpointError(ValueError):
+class CheckpointError(UserError):
     """A checkpoint file that cannot be read or does not fit the model; the message names the file."""
 
 
@@ -69,11 +70,21 @@ def build_encoder(
 
     ``checkpoint="builtin"`` is the package's own vit_tiny MAE pre-trained on natural photographs.
     ``overrides`` replace size fields (``depth``, ``embed_dim`` ...), mainly for tiny test models.
+    :func:`build_encoder_with_info` also returns what the checkpoint held.
     """
+    return build_encoder_with_info(name, checkpoint, img_size, strict, **overrides)[0]
+
+
+def build_encoder_with_info(
+    name: str,
+    checkpoint: str | os.PathLike | None = None,
+    img_size: int = 224,
+    strict: bool = True,
+    **overrides: int | float,
+) -> tuple[ViTEncoder, CheckpointInfo | None]:
+    """:func:`build_encoder` and the :class:`CheckpointInfo` of its checkpoint (None without one)."""
     encoder = _new_encoder(vit_size(name, **overrides), img_size)
-    if checkpoint is not None:
-        encoder.checkpoint_info = load_checkpoint(encoder, _resolve(checkpoint, name), strict, label=name)
-    return encoder
+    return encoder, _load_into(encoder, checkpoint, name, strict)
 
 
 def build_mae(
@@ -83,7 +94,21 @@ def build_mae(
     strict: bool = True,
     **overrides: int | float,
 ) -> MaskedAutoencoderViT:
-    """A :class:`MaskedAutoencoderViT` of size ``name``, optionally loaded; see :func:`build_encoder`."""
+    """A :class:`MaskedAutoencoderViT` of size ``name``, optionally loaded; see :func:`build_encoder`.
+
+    :func:`build_mae_with_info` also returns what the checkpoint held (e.g. whether it had a decoder).
+    """
+    return build_mae_with_info(name, checkpoint, img_size, strict, **overrides)[0]
+
+
+def build_mae_with_info(
+    name: str,
+    checkpoint: str | os.PathLike | None = None,
+    img_size: int = 224,
+    strict: bool = True,
+    **overrides: int | float,
+) -> tuple[MaskedAutoencoderViT, CheckpointInfo | None]:
+    """:func:`build_mae` and the :class:`CheckpointInfo` of its checkpoint (None without one)."""
     size = vit_size(name, **overrides)
     mae = MaskedAutoencoderViT(
         _new_encoder(size, img_size),
@@ -92,21 +117,39 @@ def build_mae(
         size.decoder_num_heads,
         size.mlp_ratio,
     )
-    if checkpoint is not None:
-        mae.checkpoint_info = load_checkpoint(mae, _resolve(checkpoint, name), strict, label=name)
-    return mae
+    return mae, _load_into(mae, checkpoint, name, strict)
+
+
+def check_checkpoint(name: str, checkpoint: str | os.PathLike, img_size: int) -> CheckpointInfo:
+    """Every error loading ``checkpoint`` into a ``name`` MAE at ``img_size`` would raise, without its memory.
+
+    The MAE is built on the meta device (shapes only), so a ViT-Large costs nothing to check.
+    """
+    with torch.device("meta"):
+        mae = build_mae(name, img_size=img_size)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "no decoder weights", and the meta device's no-op copies
+        return load_checkpoint(mae, resolve_checkpoint(checkpoint, name), label=name)
 
 
 def _new_encoder(size: ViTSize, img_size: int) -> ViTEncoder:
     return ViTEncoder(img_size, size.patch_size, size.embed_dim, size.depth, size.num_heads, size.mlp_ratio)
 
 
-def _resolve(checkpoint: str | os.PathLike, name: str) -> Path:
+def _load_into(
+    model: ViTEncoder | MaskedAutoencoderViT, checkpoint: str | os.PathLike | None, name: str, strict: bool
+) -> CheckpointInfo | None:
+    if checkpoint is None:
+        return None
+    return load_checkpoint(model, resolve_checkpoint(checkpoint, name), strict, label=name)
+
+
+def resolve_checkpoint(checkpoint: str | os.PathLike, name: str) -> Path:
     """The file behind ``checkpoint``; ``"builtin"`` is only defined for the built-in size."""
     if str(checkpoint) != BUILTIN:
         return Path(checkpoint)
     if name != BUILTIN_SIZE:
-        raise ValueError(f"checkpoint='builtin' exists only for {BUILTIN_SIZE}, not {name!r}")
+        raise CheckpointError(f"checkpoint={BUILTIN!r} exists only for {BUILTIN_SIZE}, not {name!r}")
     return BUILTIN_PATH
 
 

@@ -10,7 +10,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from ttt_mc._paths import config_dir
-from ttt_mc.models import build_mae, save_mae_checkpoint
+from ttt_mc.models import build_mae_with_info, save_mae_checkpoint
 from ttt_mc.pretrain.data import load_image_pool
 from ttt_mc.pretrain.train import PretrainSettings, pretrain
 
@@ -26,9 +26,9 @@ def run(cfg: DictConfig, out_dir: Path) -> None:
         torch.set_num_threads(int(cfg.threads))
     pool = load_image_pool(cfg.data.folder, cfg.encoder.img_size)
     enc = cfg.encoder
-    mae = build_mae(enc.name, enc.checkpoint, img_size=enc.img_size).to(cfg.device)
-    if enc.checkpoint is not None:
-        info = mae.checkpoint_info
+    mae, info = build_mae_with_info(enc.name, enc.checkpoint, img_size=enc.img_size)
+    mae = mae.to(cfg.device)
+    if info is not None:
         print(f"initialised from {info.path} ({info.format} format, decoder: {info.has_decoder})")
     config = OmegaConf.to_container(cfg, resolve=True)
     result = pretrain(mae, pool, settings, out_dir, resume=cfg.resume, extra={"config": config})

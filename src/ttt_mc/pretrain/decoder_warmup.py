@@ -27,18 +27,18 @@ def warmup_decoder(
     mask_ratio: float = 0.75,
     seed: int = 0,
     bf16: bool = True,
+    reason: str = "requested",
 ) -> list[float]:
     """AdamW on ``mae.decoder_parameters()`` only, for ``steps`` steps on random minibatches of ``images``.
 
     ``images`` are uint8 (or float 0..255) pixels (N, 3, H, W) at the encoder's image size. The encoder
-    runs without gradients, so its weights are unchanged. Returns the per-step losses.
+    runs without gradients, so its weights are unchanged; ``reason`` goes into the warning that the warm-up
+    runs. Returns the per-step losses.
     """
     if steps <= 0 or batch_size <= 0 or lr <= 0:
         raise ValueError(f"steps, batch_size and lr must be positive, got {steps}, {batch_size}, {lr}")
     if images.ndim != 4 or len(images) == 0:
         raise ValueError(f"expected a non-empty image batch (N, 3, H, W), got shape {tuple(images.shape)}")
-    info = getattr(mae, "checkpoint_info", None)
-    reason = f"{info.path} has no decoder" if info is not None and not info.has_decoder else "requested"
     warnings.warn(
         f"warming up the MAE decoder ({reason}): {steps} decoder-only steps on {len(images)} images, encoder frozen",
         stacklevel=2,

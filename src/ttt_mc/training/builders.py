@@ -20,7 +20,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from ttt_mc.envs import make_env
-from ttt_mc.models import MaskedAutoencoderViT, build_mae
+from ttt_mc.models import CheckpointInfo, MaskedAutoencoderViT, build_mae_with_info
 from ttt_mc.models.policy import (
     FrozenFeatureExtractor,
     GaussianActorHead,
@@ -30,17 +30,15 @@ from ttt_mc.models.policy import (
 )
 from ttt_mc.pretrain import warmup_decoder
 
-# Task-config keys that describe training, not the scene; every other non-null key is an env option.
-TASK_TRAINING_KEYS = ("name", "iterations", "lr_state", "lr_pixels")
-
-
-def task_options(task_cfg: DictConfig) -> dict:
-    """Scene options of a task config (e.g. ``distractor``, ``object``), without the null ones."""
-    return {k: v for k, v in task_cfg.items() if k not in TASK_TRAINING_KEYS and v is not None}
-
 
 def build_env(cfg: DictConfig) -> TransformedEnv:
-    """The batched PixMC task on the CPU, with a per-episode return (``episode_reward``)."""
+    """The batched PixMC task on the CPU, with a per-episode return (``episode_reward``).
+
+    ``cfg.task.env`` holds the scene options (null: the plain task's), ``cfg.task.reward_scales`` the reward terms'.
+    """
+    scene = {key: value for key, value in cfg.task.env.items() if value is not None}
+    if cfg.task.get("reward_scales") is not None:
+        scene["reward_scales"] = dict(cfg.task.reward_scales)
     env = make_env(
         cfg.task.name,
         num_envs=cfg.scale.num_envs,
@@ -48,7 +46,7 @@ def build_env(cfg: DictConfig) -> TransformedEnv:
         pixels=cfg.method.pixels,
         seed=cfg.seed,
         num_workers=cfg.scale.num_workers,
-        **task_options(cfg.task),
+        **scene,
     )
     return TransformedEnv(env, RewardSum())
 
@@ -71,9 +69,9 @@ class PolicyModules:
     mae: MaskedAutoencoderViT | None
 
 
-def build_mae_for(cfg: DictConfig) -> MaskedAutoencoderViT:
-    """The encoder-decoder of ``cfg.encoder`` at the wrist-camera resolution."""
-    return build_mae(cfg.encoder.name, checkpoint=cfg.encoder.checkpoint, img_size=cfg.scale.image_size)
+def build_mae_for(cfg: DictConfig) -> tuple[MaskedAutoencoderViT, CheckpointInfo | None]:
+    """The encoder-decoder of ``cfg.encoder`` at the wrist-camera resolution, and what its checkpoint held."""
+    return build_mae_with_info(cfg.encoder.name, checkpoint=cfg.encoder.checkpoint, img_size=cfg.scale.image_size)
 
 
 def random_action_frames(env: EnvBase, count: int) -> torch.Tensor:
@@ -88,18 +86,20 @@ def random_action_frames(env: EnvBase, count: int) -> torch.Tensor:
     return pixels.reshape(-1, *pixels.shape[-3:])[:count]
 
 
-def warm_up_decoder_if_missing(cfg: DictConfig, mae: MaskedAutoencoderViT, env: EnvBase) -> list[float]:
-    """TTT needs a decoder that reconstructs; an encoder-only checkpoint gets one trained on task frames.
+def warm_up_decoder_if_missing(
+    cfg: DictConfig, mae: MaskedAutoencoderViT, info: CheckpointInfo | None, env: EnvBase
+) -> list[float]:
+    """TTT needs a decoder that reconstructs; an encoder-only checkpoint (``info``) gets one trained on task frames.
 
     The frames come from a random-action rollout of ``env``; the encoder stays frozen (``warmup_decoder``
     warns that it runs). Returns the warm-up losses (empty when the checkpoint had a decoder).
     """
-    info = getattr(mae, "checkpoint_info", None)
     ttt = cfg.method.ttt
     if info is None or info.has_decoder or ttt is None or not ttt.enabled:
         return []
     frames = random_action_frames(env, ttt.decoder_warmup_frames)
-    return warmup_decoder(mae, frames, ttt.decoder_warmup_steps, bf16=cfg.autocast)
+    reason = f"{info.path} has no decoder"
+    return warmup_decoder(mae, frames, ttt.decoder_warmup_steps, bf16=cfg.autocast, reason=reason)
 
 
 def build_policy(

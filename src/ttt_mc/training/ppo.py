@@ -82,10 +82,11 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
     seed_everything(cfg.seed)
 
     # ---- models first: a bad encoder name or checkpoint fails before any environment starts ----
-    mae = build_mae_for(cfg).to(device) if cfg.method.pixels else None
+    mae, mae_info = build_mae_for(cfg) if cfg.method.pixels else (None, None)
+    mae = None if mae is None else mae.to(device)
     env = build_env(cfg)
     if mae is not None and not cfg.resume:
-        warm_up_decoder_if_missing(cfg, mae, env)
+        warm_up_decoder_if_missing(cfg, mae, mae_info, env)
     policy = build_policy(cfg, env, device, mae)
     loss_module, gae = build_loss(cfg, policy)
     lr0 = cfg.task.lr_pixels if cfg.method.pixels else cfg.task.lr_state

@@ -1,0 +1,273 @@
+"""Bad input, tried systematically: every schema field gets wrong types, zero, negative, huge and missing values.
+
+Validation only (no training): each bad value must be refused with one ``ConfigError`` line that names the key
+and says what was expected; the values a field legitimately takes are listed in ``ACCEPTED``. Then unknown
+names, checkpoints (missing, truncated, foreign), run folders on resume, and sizes that cannot fit.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import typing
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from ttt_mc._paths import config_dir
+from ttt_mc.errors import ConfigError
+from ttt_mc.models import build_mae
+from ttt_mc.training import config as config_module
+from ttt_mc.training.config import TrainConfig, estimate_memory, validate_config
+
+TINY = [
+    "method=ttt",
+    "encoder.checkpoint=null",  # no file to read in the walk; checkpoints have their own tests
+    "scale.num_envs=2",
+    "scale.horizon=8",
+    "scale.image_size=32",
+    "scale.num_workers=1",
+    "scale.iterations=2",
+    "scale.threads=1",
+    "ppo.minibatches=2",
+]
+
+
+def composed(*overrides: str, tiny: bool = True) -> dict:
+    with initialize_config_dir(str(config_dir()), version_base=None):
+        cfg = compose("config", overrides=[*(TINY if tiny else []), *overrides])
+    return OmegaConf.to_container(cfg, resolve=True)
+
+
+BASE = composed()
+
+
+def leaves(schema: type, prefix: str = "") -> list[tuple[str, typing.Any]]:
+    """(dotted key, annotation) of every field, nested groups included (``method.ttt`` and its fields)."""
+    out = []
+    hints = typing.get_type_hints(schema)
+    for spec in dataclasses.fields(schema):
+        key = f"{prefix}.{spec.name}" if prefix else spec.name
+        annotation = hints[spec.name]
+        inner = next((a for a in typing.get_args(annotation) if a is not type(None)), annotation)
+        if dataclasses.is_dataclass(inner):
+            out.append((key, annotation))
+            out += leaves(inner, key)
+        else:
+            out.append((key, annotation))
+    return out
+
+
+def kind(annotation) -> object:
+    inner = next((a for a in typing.get_args(annotation) if a is not type(None)), annotation)
+    if typing.get_origin(annotation) in (list, dict):
+        return typing.get_origin(annotation)
+    return typing.get_origin(inner) or inner
+
+
+MISSING = object()
+
+
+def cases(annotation) -> list[tuple[str, object]]:
+    """(label, value) pairs to try for a field of this type."""
+    k = kind(annotation)
+    if k is int:
+        return [("wrong type", "abc"), ("wrong type", 2.5), ("wrong type", True), ("zero", 0), ("negative", -1),
+                ("huge", 10**12)]  # fmt: skip
+    if k is float:
+        return [("wrong type", "abc"), ("wrong type", True), ("wrong type", float("nan")), ("zero", 0.0),
+                ("negative", -1.0), ("huge", 1e12)]  # fmt: skip
+    if k is bool:
+        return [("wrong type", "yes"), ("wrong type", 1), ("wrong type", None)]
+    if k is str:
+        return [("wrong type", 3), ("wrong type", True), ("unknown name", "nonexistent")]
+    if k is list:
+        return [("wrong type", 5), ("wrong type", ["a"]), ("zero", [0]), ("negative", [-1]), ("huge", [10**12]),
+                ("empty", [])]  # fmt: skip
+    if k is dict:
+        return [("wrong type", 5), ("wrong type", [1])]
+    return [("wrong type", 5), ("wrong type", "abc")]  # a group of settings
+
+
+# The (key, case) pairs that validation accepts; every other case of the walk must be refused.
+ACCEPTED = {
+    ("seed", "zero"),
+    ("method.name", "unknown name"),  # a label: the group's yaml (pixels, ttt) defines the method
+    ("scale.name", "unknown name"),
+    ("method.ttt.decoder_warmup_steps", "zero"),  # no warm-up
+    ("ppo.gae_lambda", "zero"),  # TD(0)
+    ("ppo.value_coeff", "zero"),
+    ("ppo.value_coeff", "huge"),
+    ("ppo.entropy_coeff", "zero"),
+    ("ppo.entropy_coeff", "huge"),
+    ("ppo.max_grad_norm", "huge"),
+    ("ppo.init_log_std", "zero"),
+    ("ppo.init_log_std", "negative"),
+    ("task.env", "missing"),  # optional nodes
+    ("task.reward_scales", "missing"),
+}
+
+
+def with_value(key: str, value: object) -> dict:
+    cfg = copy.deepcopy(BASE)
+    *parents, name = key.split(".")
+    node = cfg
+    for parent in parents:
+        node = node[parent]
+    if value is MISSING:
+        node.pop(name, None)
+    else:
+        node[name] = value
+    return cfg
+
+
+WALK = [
+    pytest.param(key, label, value, id=f"{key}-{label}-{value!r}")
+    for key, annotation in leaves(TrainConfig)
+    for label, value in [*cases(annotation), ("missing", MISSING)]
+]
+
+
+def test_the_base_config_is_valid_and_typed():
+    config = validate_config(BASE)
+    assert isinstance(config, TrainConfig) and config.method.ttt.optimizer == "sgd"
+    assert config.scale.image_size == 32 and config.task.env == {"episode_length": None}
+
+
+@pytest.mark.parametrize(("key", "label", "value"), WALK)
+def test_every_field_refuses_bad_values_with_one_line(key, label, value):
+    cfg = with_value(key, value)
+    if (key, label) in ACCEPTED:
+        validate_config(cfg)
+        return
+    with pytest.raises(ConfigError) as caught:
+        validate_config(cfg)
+    message = str(caught.value)
+    assert "\n" not in message
+    assert message.startswith(key), message
+    assert ("is missing: expected" if value is MISSING else ": expected") in message, message
+
+
+def test_unknown_keys_are_named_with_the_valid_ones():
+    cfg = with_value("ppo.clip_epsilonn", 0.2)
+    with pytest.raises(ConfigError, match=r"ppo.clip_epsilonn: unknown setting; expected one of clip_epsilon, "):
+        validate_config(cfg)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["task=franka_pick", "task.env.distractor=purple"], r"task.env.distractor='purple': .*expected one of"),
+        (["task=franka_pick", "+task.env.colour=red"], r"task.env.colour: franka_pick has no such scene option"),
+        (["+task.env.distractor=color"], r"task.env.distractor: franka_reach has no such scene option"),
+        (["task.env.episode_length=0"], r"task.env.episode_length=0: expected a positive integer"),
+        (["+task.reward_scales.speed=1.0"], r"task.reward_scales.speed: franka_reach has no such reward term"),
+        (["method=oracle", "method.ttt={enabled:true}"], r"method.ttt"),
+        (["method.pixels=false"], r"method.pixels=false: .*expected true"),
+        (["scale.image_size=40"], r"scale.image_size=40: expected a multiple of vit_tiny's patch size 16"),
+        (["scale.image_size=1024"], r"scale.image_size=1024: expected at most 512"),
+        (["ppo.minibatches=3"], r"ppo.minibatches=3: expected a divisor of .* = 16"),
+        (["scale.num_workers=100000"], r"scale.num_workers=100000: expected at most the \d+ CPU cores"),
+        (["device=tpu"], r"device='tpu': expected auto, cpu, cuda or cuda:N"),
+        (["encoder.name=vit_huge"], r"encoder.name='vit_huge': expected one of vit_tiny, vit_small"),
+    ],
+)
+def test_values_that_do_not_fit_together(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        validate_config(composed(*overrides))
+
+
+def test_a_known_variant_and_reward_scales_are_accepted():
+    config = validate_config(composed("task=kuka_pick", "task.env.object=mug", "+task.reward_scales.action_penalty=2"))
+    assert config.task.env["object"] == "mug" and config.task.reward_scales == {"action_penalty": 2.0}
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="checks the refusal on a machine without CUDA")
+def test_cuda_without_cuda_is_refused():
+    with pytest.raises(ConfigError, match=r"device='cuda': expected auto or cpu"):
+        validate_config(composed("device=cuda"))
+
+
+# ---- checkpoints given as encoder.checkpoint ----
+
+
+def test_encoder_checkpoints_missing_truncated_and_foreign(tmp_path):
+    def refused(checkpoint, message, *overrides):
+        with pytest.raises(ConfigError, match=message):
+            validate_config(composed(f"encoder.checkpoint={checkpoint}", *overrides))
+
+    refused(tmp_path / "missing.pth", r"encoder.checkpoint='.*missing.pth': .*not found")
+    small = tmp_path / "small.pth"
+    torch.save({"model": build_mae("vit_small", img_size=32).state_dict()}, small)
+    refused(small, r"small.pth: width 384 does not match vit_tiny's 192")
+    truncated = tmp_path / "truncated.pth"
+    truncated.write_bytes(small.read_bytes()[:5000])
+    refused(truncated, r"truncated.pth: not a torch checkpoint")
+    run_checkpoint = tmp_path / "checkpoint.pt"
+    torch.save({"iteration": 3, "actor": {}}, run_checkpoint)
+    refused(run_checkpoint, r"checkpoint.pt: no 'model' entry")
+    refused("builtin", r"encoder.checkpoint='builtin': .*only for vit_tiny", "encoder=vit_small")
+    validate_config(composed(f"encoder.checkpoint={small}", "encoder=vit_small"))  # the right size loads
+    validate_config(composed("encoder.checkpoint=builtin"))
+
+
+# ---- run folders given as resume ----
+
+
+def fake_run(folder, *overrides: str, checkpoint: bytes | None = None) -> str:
+    """A run folder as training leaves it: config.yaml and a checkpoint (real training is test_training's)."""
+    folder.mkdir()
+    OmegaConf.save(OmegaConf.create(composed(*overrides)), folder / "config.yaml")
+    if checkpoint is None:
+        torch.save({"iteration": 1, "actor": {}}, folder / "checkpoint.pt")
+    elif checkpoint:
+        (folder / "checkpoint.pt").write_bytes(checkpoint)
+    return str(folder)
+
+
+def test_resume_folders_that_cannot_be_continued(tmp_path):
+    def refused(resume, message, *overrides):
+        with pytest.raises(ConfigError, match=message):
+            validate_config(composed(f"resume={resume}", *overrides))
+
+    refused(tmp_path / "nowhere", r"resume='.*nowhere': expected a run folder")
+    assert not (tmp_path / "nowhere").exists()
+    refused(fake_run(tmp_path / "empty", checkpoint=b""), r"resume='.*empty': expected a checkpoint.pt in it")
+    refused(
+        fake_run(tmp_path / "torn", checkpoint=b"PK\x03\x04 cut off"),
+        r"expected a readable checkpoint, .*checkpoint.pt is not",
+    )
+    pick = fake_run(tmp_path / "pick", "task=franka_pick")
+    refused(pick, r"task.name='franka_reach': expected 'franka_pick', the value of the run in resume=")
+    bigger = fake_run(tmp_path / "bigger", "scale.image_size=64")
+    refused(bigger, r"scale.image_size=32: expected 64")
+    (tmp_path / "no_config").mkdir()
+    refused(tmp_path / "no_config", r"expected a ttt_mc run folder, it holds no config.yaml")
+    same = fake_run(tmp_path / "same")
+    assert validate_config(composed(f"resume={same}", "scale.iterations=5")).scale.iterations == 5
+
+
+# ---- sizes that cannot fit in memory ----
+
+
+def test_memory_estimate_grows_with_the_pixel_buffer():
+    cpu, paper = (validate_config(composed(f"scale={name}", tiny=False)) for name in ("cpu", "paper"))
+    small, large = estimate_memory(cpu), estimate_memory(paper)
+    frames = paper.scale.num_envs * paper.scale.horizon
+    assert large.parts["pixel buffers"] == 3 * frames * 3 * 224 * 224
+    assert large.parts["ViT activations"] > small.parts["ViT activations"] > 0
+    assert "pixel buffers" not in estimate_memory(validate_config(composed("method=oracle"))).parts
+
+
+def test_a_run_that_cannot_fit_is_refused_before_it_starts(monkeypatch):
+    paper = composed("scale=paper", tiny=False)
+    monkeypatch.setattr(config_module, "available_memory", lambda device: 2**30)
+    with pytest.raises(ConfigError, match=r"scale.num_envs=256 x scale.horizon=32 at scale.image_size=224 needs"):
+        validate_config(paper)
+    monkeypatch.setattr(config_module, "available_memory", lambda device: 2**40)
+    validate_config(paper)
+    monkeypatch.undo()
+    with pytest.raises(ConfigError, match=r"pixel buffers .* GiB.*expected at most .* GiB \(free now\)"):
+        validate_config(composed("scale.num_envs=100000000"))
