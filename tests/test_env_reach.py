@@ -1,5 +1,7 @@
 """FrankaReach through the TorchRL env: specs, reward, success counter, control, termination, resets."""
 
+from contextlib import closing
+
 import numpy as np
 import pytest
 import torch
@@ -170,9 +172,19 @@ def test_partial_reset_only_touches_masked_envs(state_env):
     assert not np.allclose(env.sim.q[0], q_before[0])
 
 
-def test_seeded_envs_repeat():
-    a, b = (make_env("franka_reach", num_envs=3, pixels=False, seed=7) for _ in range(2))
-    torch.testing.assert_close(a.reset()["state"], b.reset()["state"])
+def test_seeded_envs_repeat_and_other_seeds_differ():
+    def first_states(seed: int) -> tuple[torch.Tensor, torch.Tensor]:
+        with closing(make_env("franka_reach", num_envs=3, pixels=False, seed=seed)) as env:
+            reset = env.reset()
+            stepped = env.step(reset.set("action", torch.full((3, 9), 0.5)))["next"]
+            return reset["state"], stepped["state"]
+
+    same, again, other = first_states(7), first_states(7), first_states(8)
+    for a, b in zip(same, again, strict=True):
+        torch.testing.assert_close(a, b)
+    reset, other_reset = same[0], other[0]
+    assert not torch.allclose(reset, other_reset), "another seed gives other reset noise and goals"
+    assert not torch.allclose(reset[0], reset[1]), "the copies of one env are not reset alike"
 
 
 @pytest.mark.slow

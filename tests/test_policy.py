@@ -2,10 +2,12 @@
 
 import math
 
+import pytest
 import torch
 
 from ttt_mc.models import build_encoder, normalize_pixels
 from ttt_mc.models.policy import FrozenFeatureExtractor, GaussianActorHead, ImageProjector, JointEmbedder, mlp
+from ttt_mc.models.precision import bf16_supported
 
 
 def tiny_encoder():
@@ -24,12 +26,14 @@ def test_feature_extractor_caches_the_pre_norm_cls_without_gradients():
     torch.testing.assert_close(encoder.norm(features), encoder(normalize_pixels(pixels)).detach())
 
 
+@pytest.mark.skipif(not bf16_supported("cpu"), reason="no fast bf16 on this CPU: autocast stays off")
 def test_bf16_autocast_features_stay_close_to_fp32():
     encoder = tiny_encoder()
     pixels = torch.randint(0, 256, (4, 3, 32, 32), dtype=torch.uint8)
     fp32 = FrozenFeatureExtractor(encoder, autocast=False)(pixels)
     mixed = FrozenFeatureExtractor(encoder, autocast=True)(pixels)
     assert mixed.dtype == torch.float32
+    assert not torch.equal(mixed, fp32), "autocast ran the encoder in bf16"
     assert (mixed - fp32).abs().max() < 0.1 * fp32.abs().max()
 
 
