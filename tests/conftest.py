@@ -1,4 +1,4 @@
-"""Headless rendering for every test (MuJoCo reads MUJOCO_GL when it is first imported); shared fixtures."""
+"""Headless rendering for every test, no env left open by a test (even one that fails half way); shared fixtures."""
 
 import os
 
@@ -30,3 +30,21 @@ def torn_fdopen():
     """A stand-in for ``os.fdopen`` whose files fail half way through their write (patch it where needed)."""
     real_fdopen = os.fdopen
     return lambda fd, mode: TornFile(real_fdopen(fd, mode))
+
+
+@pytest.fixture(autouse=True)
+def close_envs_left_open(monkeypatch):
+    """Close every PixMCEnv the test created when it ends: render workers and GL contexts do not pile up."""
+    from ttt_mc.envs.pixmc_env import PixMCEnv
+
+    created = []
+    original_init = PixMCEnv.__init__
+
+    def tracking_init(self, *args, **kwargs):
+        original_init(self, *args, **kwargs)
+        created.append(self)
+
+    monkeypatch.setattr(PixMCEnv, "__init__", tracking_init)
+    yield
+    for env in created:
+        env.close()

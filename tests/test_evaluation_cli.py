@@ -49,7 +49,9 @@ def test_trained_run_writes_csv_summary_and_gif(trained_run, capsys):
     rows = list(csv.DictReader((out / "episode_length-6_adapt-online.csv").open()))
     assert [row["length"] for row in rows] == ["6"] * 3
     summary = json.loads((out / "episode_length-6_adapt-online.json").read_text())
-    assert summary["episodes"] == 3 and summary["method"] == "ttt" and summary["task_config"]["episode_length"] == 6
+    assert (
+        summary["episodes"] == 3 and summary["method"] == "ttt" and summary["task_config"]["env"]["episode_length"] == 6
+    )
     assert summary["adapt_updates"] == 6, "12 steps (env 0 runs two episodes of 6), every 2nd adapts"
     assert summary["success_low"] <= summary["success_rate"] <= summary["success_high"]
     gif = Image.open(out / "episode_length-6_adapt-online.gif")
@@ -62,7 +64,9 @@ def test_scene_shifts_reach_the_evaluation_env(trained_run):
     summary = json.loads(
         (trained_run / "eval" / "distractor-sphere_episode_length-6_lighting-dim_adapt-off.json").read_text()
     )
-    assert summary["task_config"]["lighting"] == "dim" and summary["task_config"]["distractor"] == "sphere"
+    assert (
+        summary["task_config"]["env"]["lighting"] == "dim" and summary["task_config"]["env"]["distractor"] == "sphere"
+    )
 
 
 def test_checkpoint_argument_and_an_explicit_name(trained_run):
@@ -124,10 +128,7 @@ def test_folders_without_a_run_or_checkpoint_are_named(trained_run, tmp_path, ca
     assert "give run=RUN_FOLDER" in capsys.readouterr().err
 
 
-def test_scene_options_go_where_the_run_keeps_them():
-    flat = OmegaConf.create({"task": {"name": "franka_pick", "distractor": None}})
-    set_scene_options(flat, {"distractor": "size"})
-    assert flat.task.distractor == "size"
+def test_scene_options_go_under_task_env():
     nested = OmegaConf.create({"task": {"name": "franka_pick", "env": {"distractor": None}}})
     set_scene_options(nested, {"distractor": "size"})
     assert nested.task.env.distractor == "size" and "distractor" not in nested.task

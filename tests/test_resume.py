@@ -25,7 +25,7 @@ from ttt_mc.training.run_dir import RunDir
 ITERATIONS = 6
 TINY = [
     "task=franka_reach",
-    "+task.episode_length=5",  # several episodes end (and envs reset) inside 6 x 4 steps
+    "task.env.episode_length=5",  # several episodes end (and envs reset) inside 6 x 4 steps
     "encoder.checkpoint=null",  # a random-init ViT-Tiny (with its decoder, so TTT needs no warm-up)
     "scale.num_envs=2",
     "scale.horizon=4",

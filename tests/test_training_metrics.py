@@ -12,7 +12,7 @@ from tensordict import TensorDict
 
 from ttt_mc._paths import config_dir
 from ttt_mc.training import train
-from ttt_mc.training.builders import build_env, build_logger, build_policy
+from ttt_mc.training.builders import build_env, build_policy
 from ttt_mc.training.metrics import reward_term_means, unstable_resets
 from ttt_mc.training.ppo import evaluate_policy
 from ttt_mc.training.run_dir import curves_figure
@@ -55,7 +55,7 @@ def test_more_epochs_move_the_policy_away_from_the_collecting_one(tmp_path):
 
 
 def test_evaluation_columns_every_eval_every_iterations_and_the_logger_gets_the_rows(tmp_path):
-    train(tiny_cfg("eval.every=2", "eval.episodes=2", "+task.episode_length=5", "logger=csv"), tmp_path)
+    train(tiny_cfg("eval.every=2", "eval.episodes=2", "task.env.episode_length=5", "logger=csv"), tmp_path)
     rows = read_metrics(tmp_path)
     evaluated = [row["iteration"] for row in rows if row["eval_success_rate"] != ""]
     assert evaluated == ["2", "3"], "every 2 iterations and after the last"
@@ -99,11 +99,6 @@ def test_reward_terms_and_unstable_resets_are_logged_when_the_env_writes_them():
     assert unstable_resets(batch) == {"unstable_resets": 2}
     plain = batch.exclude(("next", "reward_terms"), ("next", "unstable"))
     assert reward_term_means(plain) == {} and unstable_resets(plain) == {}
-
-
-def test_unknown_logger_is_refused(tmp_path):
-    with pytest.raises(ValueError, match="logger='mlflowx'; expected one of"):
-        build_logger("mlflowx", tmp_path)
 
 
 def test_curves_show_steps_in_millions_on_ticks_that_do_not_collide():

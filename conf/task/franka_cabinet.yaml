@@ -3,6 +3,8 @@ name: franka_cabinet
 iterations: 1000
 lr_state: 1.0e-3
 lr_pixels: 1.0e-3
+env:                 # scene options (make_env); null: the plain task's
+  episode_length: null
 reward_scales:   # reward = sum(scale * term), terms named as in the spec; override any subset
   handle_dist_reward: 0.06
   around_handle_reward: 1.0

@@ -3,6 +3,8 @@ name: kuka_cabinet
 iterations: 1000
 lr_state: 5.0e-4
 lr_pixels: 5.0e-4
+env:                 # scene options (make_env); null: the plain task's
+  episode_length: null
 reward_scales:   # reward = sum(scale * term), terms named as in the spec; override any subset
   finger_dist_reward: 0.04
   thumb_dist_reward: 0.08

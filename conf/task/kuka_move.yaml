@@ -3,8 +3,10 @@ name: kuka_move
 iterations: 2000
 lr_state: 5.0e-4
 lr_pixels: 5.0e-4
-distractor: null   # null | color | shape | size
-object: null       # null | cube | box | can | mug | banana
+env:                 # scene options (make_env); null: the plain task's
+  episode_length: null
+  distractor: null   # null | color | shape | size
+  object: null       # null | cube | box | can | mug | banana
 reward_scales:   # reward = sum(scale * term), terms named as in the spec; override any subset
   finger_dist_reward: 0.04
   thumb_dist_reward: 0.08

@@ -3,6 +3,8 @@ name: kuka_reach
 iterations: 500
 lr_state: 5.0e-4
 lr_pixels: 1.5e-3
+env:                 # scene options (make_env); null: the plain task's
+  episode_length: null
 reward_scales:   # reward = sum(scale * term), terms named as in the spec; override any subset
   dist_reward: 0.08
   bonus_reward: 0.4

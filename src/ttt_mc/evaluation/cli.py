@@ -17,7 +17,6 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from ttt_mc._paths import config_dir
-from ttt_mc.training.builders import TASK_TRAINING_KEYS
 
 POLICIES = ("trained", "scripted")
 USAGE = __doc__
@@ -36,8 +35,8 @@ def parse_arguments(argv: Sequence[str]) -> tuple[DictConfig, dict]:
         if not sep or not key:
             raise EvaluationError(f"expected key=value, got {argument!r}")
         if key.startswith("task."):
-            option = key.removeprefix("task.").removeprefix("env.")
-            if not option or "." in option or option in TASK_TRAINING_KEYS:  # keys that are not scene options
+            option = key.removeprefix("task.env.")
+            if option == key or not option or "." in option:  # only scene options can change at test time
                 raise EvaluationError(f"{key!r} is not a scene option (expected task.env.NAME=VALUE)")
             scene[option] = OmegaConf.from_dotlist([f"v={value}"]).v
         elif key in ("adapt", "adapt.mode"):
@@ -104,11 +103,10 @@ def run_config(settings: DictConfig, folder: Path | None) -> DictConfig:
 
 
 def set_scene_options(cfg: DictConfig, options: dict) -> None:
-    """Scene overrides go where the run keeps its scene options: ``task.env`` if it has one, else ``task``."""
+    """Scene overrides on top of the run's own ``task.env``."""
     with open_dict(cfg):
-        target = cfg.task.env if "env" in cfg.task else cfg.task
         for key, value in options.items():
-            target[key] = value
+            cfg.task.env[key] = value
 
 
 def output_name(settings: DictConfig, scene: dict) -> str:

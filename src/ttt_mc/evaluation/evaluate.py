@@ -18,8 +18,8 @@ from ttt_mc._io import atomic_write_bytes
 from ttt_mc.evaluation.episodes import ScriptedPolicy, run_episodes
 from ttt_mc.evaluation.recording import EpisodeRecorder
 from ttt_mc.models import MaskedAutoencoderViT
-from ttt_mc.training.builders import build_env, build_mae_for, build_policy
 from ttt_mc.training.config import resolve_device
+from ttt_mc.training.from_config import env_from_config, mae_from_config, policy_from_config
 from ttt_mc.ttt import DeploymentTTT
 
 MODEL_KEYS = ("actor", "critic", "mae")
@@ -52,12 +52,11 @@ def evaluation_config(cfg: DictConfig, settings: DictConfig) -> DictConfig:
 
 def trained_policy(cfg: DictConfig, env: EnvBase, state: dict, device: torch.device):
     """The run's rollout policy with its trained weights, and its MAE (None for the oracle)."""
-    mae: MaskedAutoencoderViT | None = None
-    if cfg.method.pixels:
-        mae = build_mae_for(cfg).to(device)
+    mae, _ = mae_from_config(cfg, device)
+    if mae is not None:
         mae.load_state_dict(state["mae"])
         mae.eval()
-    policy = build_policy(cfg, env, device, mae)
+    policy = policy_from_config(cfg, env, mae, device)
     policy.actor.load_state_dict(state["actor"])
     policy.critic.load_state_dict(state["critic"])
     if device.type == "cpu":
@@ -93,7 +92,7 @@ def evaluate(cfg: DictConfig, settings: DictConfig, out: Path, name: str, checkp
     cfg = evaluation_config(cfg, settings)
     device = resolve_device(settings.device)
     state = model_state(checkpoint) if settings.policy == "trained" else None
-    env = build_env(cfg)
+    env = env_from_config(cfg, num_envs=cfg.scale.num_envs, seed=cfg.seed)
     try:
         if state is None:
             policy, adapter = ScriptedPolicy(env), None

@@ -25,7 +25,7 @@ from torchrl.objectives.value import GAE
 from torchrl.record.loggers import Logger, get_logger
 
 from ttt_mc.envs import make_env
-from ttt_mc.models import MaskedAutoencoderViT, build_mae
+from ttt_mc.models import CheckpointInfo, MaskedAutoencoderViT, build_mae_with_info
 from ttt_mc.models.policy import (
     FrozenFeatureExtractor,
     GaussianActorHead,
@@ -36,13 +36,14 @@ from ttt_mc.models.policy import (
 from ttt_mc.pretrain import warmup_decoder
 from ttt_mc.ttt import TTTHook
 
-# Task-config keys that describe training, not the scene; every other non-null key is an env option.
-TASK_TRAINING_KEYS = ("name", "iterations", "lr_state", "lr_pixels")
-
 
 def task_options(task_cfg: Mapping) -> dict:
-    """Scene options of a task config (e.g. ``distractor``, ``object``), without the null ones."""
-    return {k: v for k, v in task_cfg.items() if k not in TASK_TRAINING_KEYS and v is not None}
+    """``make_env`` keywords of a task config: its scene options (``task.env``, null ones dropped) and its
+    ``reward_scales``."""
+    options = {key: value for key, value in (task_cfg.get("env") or {}).items() if value is not None}
+    if task_cfg.get("reward_scales") is not None:
+        options["reward_scales"] = dict(task_cfg["reward_scales"])
+    return options
 
 
 def build_env(
@@ -86,9 +87,12 @@ class PolicyModules:
     mae: MaskedAutoencoderViT | None
 
 
-def build_mae_for(encoder: str, checkpoint: str | None, image_size: int) -> MaskedAutoencoderViT:
-    """The encoder-decoder ``encoder`` (a size name) from ``checkpoint`` at the wrist-camera resolution."""
-    return build_mae(encoder, checkpoint=checkpoint, img_size=image_size)
+def build_mae_for(
+    encoder: str, checkpoint: str | None, image_size: int
+) -> tuple[MaskedAutoencoderViT, CheckpointInfo | None]:
+    """The encoder-decoder ``encoder`` (a size name) from ``checkpoint`` at the wrist-camera resolution, and what
+    its checkpoint held (None without one)."""
+    return build_mae_with_info(encoder, checkpoint=checkpoint, img_size=image_size)
 
 
 def random_action_frames(env: EnvBase, count: int) -> torch.Tensor:
@@ -104,17 +108,17 @@ def random_action_frames(env: EnvBase, count: int) -> torch.Tensor:
 
 
 def warm_up_decoder_if_missing(
-    mae: MaskedAutoencoderViT, env: EnvBase, *, frames: int, steps: int, autocast: bool
+    mae: MaskedAutoencoderViT, info: CheckpointInfo | None, env: EnvBase, *, frames: int, steps: int, autocast: bool
 ) -> list[float]:
-    """TTT needs a decoder that reconstructs; an encoder-only checkpoint gets one trained on task frames.
+    """TTT needs a decoder that reconstructs; an encoder-only checkpoint (``info``) gets one trained on task frames.
 
     The ``frames`` come from a random-action rollout of ``env``; the encoder stays frozen (``warmup_decoder``
     warns that it runs). Returns the warm-up losses (empty when the checkpoint had a decoder).
     """
-    info = getattr(mae, "checkpoint_info", None)
     if info is None or info.has_decoder:
         return []
-    return warmup_decoder(mae, random_action_frames(env, frames), steps, bf16=autocast)
+    reason = f"{info.path} has no decoder"
+    return warmup_decoder(mae, random_action_frames(env, frames), steps, bf16=autocast, reason=reason)
 
 
 def build_policy(
@@ -238,14 +242,6 @@ def build_collector(
     )
 
 
-LOGGERS = ("csv", "tensorboard", "wandb", "none")
-
-
-def check_logger(kind: str) -> None:
-    if kind not in LOGGERS:
-        raise ValueError(f"logger={kind!r}; expected one of {LOGGERS}")
-
-
 def build_logger(kind: str, run_root: Path, *, state: Mapping | None = None) -> Logger | None:
     """A TorchRL logger writing under ``run_root/logs`` (``none``: metrics.csv only); ``state`` resumes one.
 
@@ -253,7 +249,6 @@ def build_logger(kind: str, run_root: Path, *, state: Mapping | None = None) -> 
 
     TensorBoard and W&B need the optional extras (``pip install "ttt-mc[tensorboard]"`` or ``[wandb]``).
     """
-    check_logger(kind)
     if kind == "none":
         return None
     if kind == "wandb":

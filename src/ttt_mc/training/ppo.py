@@ -35,17 +35,13 @@ from ttt_mc.training.builders import (
     PolicyModules,
     build_buffer,
     build_collector,
-    build_env,
     build_logger,
     build_loss,
-    build_mae_for,
-    build_policy,
     build_ttt_hook,
-    check_logger,
-    task_options,
     warm_up_decoder_if_missing,
 )
 from ttt_mc.training.config import resolve_device, total_iterations, validate_config
+from ttt_mc.training.from_config import env_from_config, mae_from_config, policy_from_config
 from ttt_mc.training.interrupt import StopOnSignal, TrainingInterrupted
 from ttt_mc.training.metrics import iteration_row, log_row, progress_postfix
 from ttt_mc.training.run_dir import RunDir
@@ -193,33 +189,22 @@ def build_training(cfg: DictConfig, device: torch.device, *, fresh: bool) -> Tra
     or checkpoint fails before any environment starts. ``fresh``: a new run (decoder warm-up if needed)."""
     ppo, ttt_cfg, pixels = cfg.ppo, cfg.method.ttt, cfg.method.pixels
     use_ttt = ttt_cfg is not None and ttt_cfg.enabled
-    mae = build_mae_for(cfg.encoder.name, cfg.encoder.checkpoint, cfg.scale.image_size).to(device) if pixels else None
+    mae, mae_info = mae_from_config(cfg, device)
 
     def env_for(num_envs: int, seed: int) -> TransformedEnv:
-        return build_env(
-            cfg.task.name,
-            num_envs=num_envs,
-            image_size=cfg.scale.image_size,
-            pixels=pixels,
-            seed=seed,
-            num_workers=cfg.scale.num_workers,
-            options=task_options(cfg.task),
-        )
+        return env_from_config(cfg, num_envs=num_envs, seed=seed)
 
     env = env_for(cfg.scale.num_envs, cfg.seed)
     if use_ttt and fresh:
         warm_up_decoder_if_missing(
-            mae, env, frames=ttt_cfg.decoder_warmup_frames, steps=ttt_cfg.decoder_warmup_steps, autocast=cfg.autocast
+            mae,
+            mae_info,
+            env,
+            frames=ttt_cfg.decoder_warmup_frames,
+            steps=ttt_cfg.decoder_warmup_steps,
+            autocast=cfg.autocast,
         )
-    policy = build_policy(
-        env,
-        mae,
-        embed_dim=ppo.embed_dim,
-        hidden_sizes=ppo.hidden_sizes,
-        init_log_std=ppo.init_log_std,
-        autocast=cfg.autocast,
-        device=device,
-    )
+    policy = policy_from_config(cfg, env, mae, device)
     loss_module, gae = build_loss(
         policy,
         clip_epsilon=ppo.clip_epsilon,
@@ -310,7 +295,6 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
     SIGTERM stop after the iteration in progress, checkpoint it and raise :class:`TrainingInterrupted`.
     """
     validate_config(cfg)
-    check_logger(cfg.logger)
     run, device, iterations = RunDir(run_dir), resolve_device(cfg.device), total_iterations(cfg)
     saved = run.load_checkpoint() if cfg.resume else None
     if cfg.scale.threads:
