@@ -56,14 +56,13 @@ LEAD = 4.0  # drive target = q + LEAD * dq, compensating the PD drive's lag (see
 APPROACH_HEIGHT = 0.1  # pre-grasp point above the object's centre
 APPROACH_CLEARANCE = 0.04  # ...but at least this far above the grasp point (a tall box, held near its top)
 PRE_PULL_DISTANCE = 0.1  # pre-grasp point in front of the drawer handle
-KUKA_PRE_PULL_DISTANCE = 0.05  # nearer for the Kuka: 0.1 m in front of a low, near handle folds its elbow to the limit
+KUKA_PRE_PULL_DISTANCE = 0.05  # nearer for the Kuka: 0.1 m before a low, near handle folds its elbow to the limit
 AT_TARGET = 0.012  # metres: close enough to move to the next phase
 ALIGNED = 0.15  # radians: hand orientation close enough to descend
 CLOSE_STEPS = 15  # control steps with the gripper closing before lifting (0.04 m at 0.0125 m/step + squeeze)
 LOST_GRASP = 0.06  # metres between grasp point and object that means the object was dropped
 GRIP_OPEN, GRIP_CLOSE = 1.0, -1.0
 DOWN, UP, TOWARDS_CABINET = (0.0, 0.0, -1.0), (0.0, 0.0, 1.0), (-1.0, 0.0, 0.0)  # world directions
-TOP_DOWN_CLOSING = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))  # a cube is gripped across either pair of faces
 PULL_LEAD = 0.02  # metres: how far ahead of the drawer handle the grasp point is aimed while pulling
 FRANKA_GRASP_DEPTH = 0.0225  # the fingertip midpoint goes at most this far below the top of a tall object
 KUKA_GRASP_DEPTH = 0.035  # the Allegro pinch point likewise (the palm stays above the object)
@@ -197,7 +196,7 @@ class TargetMirror:
 
 
 class _ArmPolicy:
-    """Shared plumbing: joint positions from the oracle state, IK towards a pose, a gripper command."""
+    """Shared plumbing: joint positions from the oracle state, IK towards a pose, a hand command."""
 
     def __init__(
         self,
@@ -260,13 +259,18 @@ class Phase(enum.Enum):
 class _GraspPolicy(_ArmPolicy):
     """Approach a pre-grasp point, move in, close the hand, then carry: the shared state machine.
 
-    Subclasses give the hand orientation (:meth:`_orientation`, chosen at the first step of an episode) and
-    the hand command (:meth:`_hand`, open or closed).
+    ``hand`` (:class:`ParallelGripper` or :class:`AllegroGrasp`) gives the IK sites, the preferred posture and
+    the open/closed command; subclasses give the hand orientation (:meth:`_orientation`, chosen at the first
+    step of an episode).
     """
 
     at_target = AT_TARGET  # grasp-point tolerance before closing
     keep_orientation_while_carrying = True
     held_reach = 0.0  # metres from the tracked point of the carried thing to where it is grasped
+
+    def __init__(self, model: mujoco.MjModel, robot: RobotDescription, hand: ParallelGripper | AllegroGrasp) -> None:
+        super().__init__(model, robot, sites=hand.sites, posture=hand.posture)
+        self.hand = hand
 
     def reset(self) -> None:
         super().reset()
@@ -274,9 +278,6 @@ class _GraspPolicy(_ArmPolicy):
 
     def _orientation(self, current: np.ndarray) -> np.ndarray:
         raise NotImplementedError
-
-    def _hand(self, closed: bool) -> float | np.ndarray:
-        return GRIP_CLOSE if closed else GRIP_OPEN
 
     def _step_phase(self, here: np.ndarray, grasp: np.ndarray, pre: np.ndarray, held: np.ndarray) -> None:
         """Advance the state machine from the current grasp point ``here``; ``held`` is the tracked point of
@@ -316,20 +317,26 @@ class _GraspPolicy(_ArmPolicy):
         if carrying:
             pos = carry_to(here)
         rot = None if carrying and not self.keep_orientation_while_carrying else self.rot
-        hand = self._hand(closed=self.phase in (Phase.CLOSE, Phase.CARRY))
+        hand = self.hand.command(closed=self.phase in (Phase.CLOSE, Phase.CARRY))
         return self._act(state, pos, rot, hand, CARRY_MAX_STEP if carrying else MAX_CART_STEP)
 
 
 @dataclass(frozen=True)
 class ParallelGripper:
-    """Franka: the fingertip midpoint is the grasp point; top-down, fingers across one of the part's axes."""
+    """Franka: the fingertip midpoint is the grasp point; top-down, fingers across one of the part's axes;
+    drawers are gripped from the front with the fingers closing vertically, the hand kept level."""
 
     sites: tuple[str, ...] | None = None  # None: the robot's fingertip sites
     depth: float = FRANKA_GRASP_DEPTH
     posture: tuple[float, ...] = FRANKA_READY_POSTURE
+    pre_pull: float = PRE_PULL_DISTANCE
+    keep_orientation_while_pulling: bool = True
 
     def orientation(self, current: np.ndarray, closing_axes: Sequence[Sequence[float]]) -> np.ndarray:
         return closest_frame(current, DOWN, closing_axes)
+
+    def handle_orientation(self, current: np.ndarray) -> np.ndarray:
+        return closest_frame(current, TOWARDS_CABINET, [UP])
 
     def command(self, closed: bool) -> float:
         return GRIP_CLOSE if closed else GRIP_OPEN
@@ -359,11 +366,18 @@ class AllegroGrasp:
     (``C.KUKA_FINGER_WALL_GAP``) and the thumb past the near face: the thumb alone squeezes (0.7 Nm) against
     fingers that hold their position. Closing all four digits at full effort instead pushes the thumb back:
     three 0.7 Nm fingers beat one 0.7 Nm thumb and the object is shoved out of the hand.
+
+    On a drawer handle the palm faces the cabinet and the floor at 45 deg, fingers up and forward, so the
+    fingertips close behind the bar's top and the thumb under its front: pulling presses the bar into the
+    fingertips rather than sliding it out of a pinch. The wrist is left free while pulling (a fixed hand
+    orientation folds the elbow to its limit before the drawer is open).
     """
 
     sites = (kuka.GRASP_SITE,)
     depth = KUKA_GRASP_DEPTH
     posture = None  # PixMC's default arm pose
+    pre_pull = KUKA_PRE_PULL_DISTANCE
+    keep_orientation_while_pulling = False
 
     def __init__(self, model: mujoco.MjModel, robot: RobotDescription, half_width: float) -> None:
         self.open = np.array([*C.KUKA_OPEN_FINGER * 3, *C.KUKA_OPEN_THUMB])
@@ -375,6 +389,9 @@ class AllegroGrasp:
         """Fingers along the part's closing axis nearest world x (pointing away from the robot)."""
         axis = max(closing_axes, key=lambda a: abs(a[0]))
         return allegro_frame(axis)
+
+    def handle_orientation(self, current: np.ndarray) -> np.ndarray:
+        return mount_frame(palm=(-1.0, 0.0, -1.0), fingers=(-1.0, 0.0, 1.0))
 
     def command(self, closed: bool) -> np.ndarray:
         return self.closed if closed else self.open
@@ -420,8 +437,8 @@ class PickPlacePolicy(_GraspPolicy):
         hand: ParallelGripper | AllegroGrasp,
         part: GraspPart,
     ) -> None:
-        super().__init__(model, robot, sites=hand.sites, posture=hand.posture)
-        self.object_slice, self.destination, self.hand = object_slice, destination, hand
+        super().__init__(model, robot, hand)
+        self.object_slice, self.destination = object_slice, destination
         self.offset = part.centre.copy()
         self.offset[2] = max(part.centre[2], part.top - hand.depth)
         self.held_reach = float(np.linalg.norm(self.offset))
@@ -429,9 +446,6 @@ class PickPlacePolicy(_GraspPolicy):
 
     def _orientation(self, current: np.ndarray) -> np.ndarray:
         return self.hand.orientation(current, self.closing_axes)
-
-    def _hand(self, closed: bool) -> float | np.ndarray:
-        return self.hand.command(closed)
 
     def __call__(self, state: np.ndarray) -> np.ndarray:
         obj = state[self.object_slice]
@@ -443,44 +457,26 @@ class PickPlacePolicy(_GraspPolicy):
 
 
 class DrawerPolicy(_GraspPolicy):
-    """Grasp the drawer handle from the front, then pull it open along +x.
-
-    Franka: the gripper approaches towards the cabinet, fingers closing vertically. Kuka (``hand`` an
-    :class:`AllegroGrasp`): the palm faces the cabinet and the floor at 45 deg, fingers up and forward, so the
-    fingertips close on the back of the bar's top and the thumb under its front: pulling then presses the
-    bar into the fingertips rather than sliding it out of a pinch.
-    """
+    """Grasp the drawer handle from the front as ``hand`` does it, then pull the drawer open along +x."""
 
     at_target = 0.004  # the bar is only 14 mm deep: close the fingers only once they are well around it
 
     def __init__(
-        self,
-        model: mujoco.MjModel,
-        robot: RobotDescription,
-        handle_slice: slice,
-        hand: ParallelGripper | AllegroGrasp | None = None,
+        self, model: mujoco.MjModel, robot: RobotDescription, handle_slice: slice, hand: ParallelGripper | AllegroGrasp
     ) -> None:
-        hand = hand or ParallelGripper()
-        super().__init__(model, robot, sites=hand.sites, posture=FRANKA_READY_POSTURE if hand.posture else None)
-        self.handle_slice, self.hand = handle_slice, hand
-        allegro = isinstance(hand, AllegroGrasp)
-        self.keep_orientation_while_carrying = not allegro
-        self.pre_pull = KUKA_PRE_PULL_DISTANCE if allegro else PRE_PULL_DISTANCE
+        super().__init__(model, robot, hand)
+        self.handle_slice = handle_slice
+        self.keep_orientation_while_carrying = hand.keep_orientation_while_pulling
 
     def _orientation(self, current: np.ndarray) -> np.ndarray:
-        if isinstance(self.hand, AllegroGrasp):
-            return mount_frame(palm=(-1.0, 0.0, -1.0), fingers=(-1.0, 0.0, 1.0))
-        return closest_frame(current, TOWARDS_CABINET, [UP])
-
-    def _hand(self, closed: bool) -> float | np.ndarray:
-        return self.hand.command(closed)
+        return self.hand.handle_orientation(current)
 
     def __call__(self, state: np.ndarray) -> np.ndarray:
         handle = state[self.handle_slice]
         # Aim just ahead of the handle, never of the hand: a target that runs away from a lagging drawer
         # would slide the fingers off the bar. The drawer stops at its limit.
         pull_to = handle + (PULL_LEAD, 0.0, 0.0)
-        pre = handle + (self.pre_pull, 0.0, 0.0)
+        pre = handle + (self.hand.pre_pull, 0.0, 0.0)
         return self._grasp_act(state, handle, pre, lambda here: pull_to)
 
 
@@ -495,7 +491,7 @@ def _policy_factories(model: mujoco.MjModel, robot: RobotDescription) -> dict[st
     factories = {
         "franka_reach": lambda: ReachPolicy(model, robot, goal),  # hand point = fingertip midpoint
         "kuka_reach": lambda: ReachPolicy(model, robot, goal, sites=robot.fingertip_sites[:1]),  # index tip
-        "franka_cabinet": lambda: DrawerPolicy(model, robot, handle_slice=_slice(p + 6)),
+        "franka_cabinet": lambda: DrawerPolicy(model, robot, _slice(p + 6), ParallelGripper()),
     }
     if robot.name == "kuka" and mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, cabinet.NAMES.handle_site) >= 0:
         bar = AllegroGrasp(model, robot, KUKA_HANDLE_HALF_DIAGONAL)
