@@ -30,7 +30,7 @@ def lint(session: nox.Session) -> None:
 @nox.session
 def bench(session: nox.Session) -> None:
     install(session)
-    for script in ("env_throughput.py", "pretrain_throughput.py", "throughput.py"):
+    for script in ("env_throughput.py", "oracle_throughput.py", "pretrain_throughput.py", "throughput.py"):
         session.run("python", f"benchmarks/{script}", *session.posargs, env={"MUJOCO_GL": "egl"})
 
 

@@ -4,6 +4,7 @@ num_envs: 32
 horizon: 32
 image_size: 64
 iterations: 120
-num_workers: 2
+num_workers: 2        # render worker processes (auto: one per available core)
+physics_threads: 2    # MuJoCo threads stepping the batch while the render workers wait (auto: all cores)
 checkpoint_every: 10
 threads: 1            # torch threads: 2 OpenMP threads spin against the render workers and collapse

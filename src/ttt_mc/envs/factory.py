@@ -5,6 +5,7 @@ from __future__ import annotations
 import torch
 
 from ttt_mc.envs.pixmc_env import PixMCEnv
+from ttt_mc.envs.sim import available_cores
 from ttt_mc.envs.tasks import TASKS
 
 ENV_OPTIONS = ("episode_length",)  # options handled by the env itself; tasks add their own (TaskSpec.options)
@@ -18,18 +19,22 @@ def make_env(
     pixels: bool = True,
     device: str | torch.device = "cpu",
     seed: int | None = None,
-    num_workers: int = 1,
+    num_workers: int | str = 1,
+    physics_threads: int | str = 1,
     **options: object,
 ) -> PixMCEnv:
     """The PixMC task ``name`` (see ``TASK_NAMES``) as a batched TorchRL env with ``num_envs`` copies.
 
-    ``num_workers > 1`` renders across that many processes (one core each); physics stays in this process.
+    ``num_workers > 1`` renders across that many processes (one core each); physics stays in this process and
+    steps the batch with ``physics_threads`` threads. Both take ``"auto"``: the cores this process may use.
     ``options``: ``episode_length`` (int, default the spec's) or a task-specific option of that task.
     """
     if name not in TASKS:
         raise ValueError(f"unknown task {name!r}; valid names: {sorted(TASKS)}")
-    for arg, value in (("num_envs", num_envs), ("image_size", image_size), ("num_workers", num_workers)):
-        if not isinstance(value, int) or value <= 0:
+    num_workers = resolve_cores("num_workers", num_workers)
+    physics_threads = resolve_cores("physics_threads", physics_threads)
+    for arg, value in (("num_envs", num_envs), ("image_size", image_size)):
+        if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
             raise ValueError(f"{arg} must be a positive int, got {value!r}")
     task = TASKS[name]
     env_options = {}
@@ -52,5 +57,15 @@ def make_env(
         device=device,
         seed=seed,
         num_workers=min(num_workers, num_envs),
+        physics_threads=min(physics_threads, num_envs),
         episode_length=episode_length,
     )
+
+
+def resolve_cores(name: str, value: int | str) -> int:
+    """A positive count, or ``"auto"``: the cores this process may use."""
+    if value == "auto":
+        return available_cores()
+    if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+        raise ValueError(f"{name} must be a positive int or 'auto', got {value!r}")
+    return value

@@ -55,6 +55,7 @@ class PixMCEnv(EnvBase):
         device: str | torch.device = "cpu",
         seed: int | None = None,
         num_workers: int = 1,
+        physics_threads: int = 1,
         episode_length: int | None = None,
     ) -> None:
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
@@ -64,7 +65,7 @@ class PixMCEnv(EnvBase):
         self.image_size = image_size
         self.from_pixels = pixels
         self.episode_length = episode_length or task.episode_length
-        self.sim = BatchSim(self.model, self.robot, num_envs, nthread=max(1, num_workers))
+        self.sim = BatchSim(self.model, self.robot, num_envs, nthread=physics_threads)
         self._speed = C.CONTROL_DT * C.ACTION_SCALE * np.asarray(self.robot.speed_scale)
         self._targets = np.tile(np.asarray(self.robot.default_qpos), (num_envs, 1))
         self._progress = np.zeros(num_envs, dtype=np.int64)

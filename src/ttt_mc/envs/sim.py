@@ -10,6 +10,8 @@ in model fields, so that every renderer sees them.
 
 from __future__ import annotations
 
+import os
+
 import mujoco
 import numpy as np
 from mujoco.batch import Batch
@@ -20,8 +22,16 @@ from ttt_mc.envs.robot import RobotDescription
 ARM_CONTACT_SENSOR_PREFIX = "arm_contact_"
 
 
+def available_cores() -> int:
+    """CPU cores this process may run on (its affinity mask, not the machine's count)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
 class BatchSim:
-    """N simulations of ``model`` with the robot described by ``robot``; arrays are (N, ...) float64 numpy."""
+    """N simulations of ``model`` with the robot described by ``robot``; arrays are (N, ...) float64 numpy.
+
+    ``nthread`` threads step the batch (MuJoCo splits the envs between them); results do not depend on it.
+    """
 
     def __init__(self, model: mujoco.MjModel, robot: RobotDescription, num_envs: int, nthread: int = 1) -> None:
         self.model = model

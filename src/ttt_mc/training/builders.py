@@ -48,6 +48,7 @@ def build_env(cfg: DictConfig) -> TransformedEnv:
         pixels=cfg.method.pixels,
         seed=cfg.seed,
         num_workers=cfg.scale.num_workers,
+        physics_threads=cfg.scale.physics_threads,
         **task_options(cfg.task),
     )
     return TransformedEnv(env, RewardSum())

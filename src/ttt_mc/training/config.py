@@ -9,7 +9,6 @@ POSITIVE_INTS = (
     ("scale.num_envs", lambda c: c.scale.num_envs),
     ("scale.horizon", lambda c: c.scale.horizon),
     ("scale.image_size", lambda c: c.scale.image_size),
-    ("scale.num_workers", lambda c: c.scale.num_workers),
     ("scale.checkpoint_every", lambda c: c.scale.checkpoint_every),
     ("ppo.epochs", lambda c: c.ppo.epochs),
     ("ppo.minibatches", lambda c: c.ppo.minibatches),
@@ -32,6 +31,9 @@ def validate_config(cfg: DictConfig) -> None:
     """Raise ``ValueError`` for counts that are not positive and for shapes that cannot work."""
     for name, getter in POSITIVE_INTS:
         _require_positive_int(name, getter(cfg))
+    for name in ("num_workers", "physics_threads"):
+        if cfg.scale[name] != "auto":
+            _require_positive_int(f"scale.{name} (or 'auto')", cfg.scale[name])
     _require_positive_int("iterations (scale.iterations or task.iterations)", total_iterations(cfg))
     frames = cfg.scale.num_envs * cfg.scale.horizon
     if frames % cfg.ppo.minibatches:

@@ -1,0 +1,182 @@
+"""Where a training iteration's time goes: each stage timed inside the real loop and measured alone.
+
+``StageTimers`` wraps a few class methods (physics step, rendering, encoder, policy, PPO loss, GAE) with wall
+clocks while ``train`` runs; nested stages are subtracted from their callers (self time), and a call is also
+filed under its callers, so that e.g. the policy's forward inside the PPO loss is not counted as rollout work.
+The loop's own per-iteration split (``collect_s``, ``update_s``, ``ttt_s`` in ``metrics.csv``) gives the rest.
+Shared by ``oracle_throughput.py`` and ``throughput.py``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+import time
+from collections import defaultdict
+from collections.abc import Callable, Iterator
+
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import DictConfig
+from tensordict import TensorDict
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
+
+from ttt_mc._paths import config_dir
+from ttt_mc.envs.pixmc_env import PixMCEnv
+from ttt_mc.envs.render import LocalRenderer, RenderPool
+from ttt_mc.envs.sim import BatchSim
+from ttt_mc.models.policy import FrozenFeatureExtractor, GaussianActorHead
+from ttt_mc.training import ppo, train
+from ttt_mc.training.builders import build_env, build_loss, build_mae_for, build_policy
+
+STAGES = ("render", "physics", "env (reward, obs)", "encoder", "policy", "PPO update", "TTT", "everything else")
+TIMED = (
+    (BatchSim, "step", "physics"),
+    (LocalRenderer, "render", "render"),
+    (RenderPool, "render", "render"),
+    (PixMCEnv, "_step", "env"),
+    (FrozenFeatureExtractor, "forward", "encoder"),
+    (GaussianActorHead, "forward", "policy"),
+    (ClipPPOLoss, "forward", "loss"),
+    (GAE, "forward", "gae"),
+    (ppo, "add_next_features", "next_features"),
+)
+
+
+def compose_config(overrides: list[str]) -> DictConfig:
+    with initialize_config_dir(str(config_dir()), version_base=None):
+        return compose("config", overrides=["progress=false", *overrides])
+
+
+class StageTimers:
+    """Self time of each timed method, keyed by (name, names of the timed callers)."""
+
+    def __init__(self) -> None:
+        self.self_time: dict[tuple[str, tuple[str, ...]], float] = defaultdict(float)
+        self._stack: list[list] = []  # [name, start, time of timed callees]
+
+    def wrap(self, name: str, method: Callable) -> Callable:
+        def timed(*args, **kwargs):
+            self._stack.append([name, time.perf_counter(), 0.0])
+            try:
+                return method(*args, **kwargs)
+            finally:
+                _, start, inner = self._stack.pop()
+                elapsed = time.perf_counter() - start
+                callers = tuple(frame[0] for frame in self._stack)
+                self.self_time[name, callers] += elapsed - inner
+                if self._stack:
+                    self._stack[-1][2] += elapsed
+
+        return timed
+
+    @contextlib.contextmanager
+    def installed(self) -> Iterator[StageTimers]:
+        originals = [(cls, attr, vars(cls).get(attr)) for cls, attr, _ in TIMED]
+        for cls, attr, name in TIMED:
+            setattr(cls, attr, self.wrap(name, getattr(cls, attr)))
+        try:
+            yield self
+        finally:
+            for cls, attr, method in originals:
+                if method is None:
+                    delattr(cls, attr)  # it was inherited
+                else:
+                    setattr(cls, attr, method)
+
+    def total(self, name: str, *, outside: tuple[str, ...] = ()) -> float:
+        """Self time of ``name``, leaving out calls made from inside any stage in ``outside``."""
+        return sum(t for (n, callers), t in self.self_time.items() if n == name and not set(callers) & set(outside))
+
+
+def timed_run(cfg: DictConfig) -> tuple[list[dict], dict[str, float]]:
+    """Train ``cfg`` with stage timers; returns the metric rows and seconds per iteration of each stage."""
+    timers = StageTimers()
+    with tempfile.TemporaryDirectory() as run_dir, timers.installed():
+        rows = train(cfg, run_dir)
+    n = len(rows)
+    loop = {key: sum(row[key] for row in rows) / n for key in ("collect_s", "update_s", "ttt_s")}
+    in_update = ("loss", "gae", "next_features")
+    stages = {
+        "render": timers.total("render") / n,
+        "physics": timers.total("physics") / n,
+        "env (reward, obs)": timers.total("env") / n,
+        "encoder": timers.total("encoder") / n,
+        "policy": timers.total("policy", outside=in_update) / n,
+        "TTT": loop["ttt_s"],
+    }
+    encoder_in_update = stages["encoder"] - timers.total("encoder", outside=in_update) / n
+    stages["PPO update"] = loop["update_s"] - encoder_in_update  # GAE + minibatch steps (+ bookkeeping)
+    wall = loop["collect_s"] + loop["update_s"] + loop["ttt_s"]
+    stages["everything else"] = wall - sum(stages.values())
+    stages["wall"] = wall
+    return rows, stages
+
+
+def time_per_call(fn: Callable[[], object], calls: int) -> float:
+    """Seconds for ``calls`` calls of ``fn`` (after one warm-up call)."""
+    fn()
+    start = time.perf_counter()
+    for _ in range(calls):
+        fn()
+    return time.perf_counter() - start
+
+
+def stages_alone(cfg: DictConfig) -> dict[str, float]:
+    """Each stage of one iteration measured on its own, at the sizes of ``cfg`` (seconds per iteration)."""
+    horizon, updates = cfg.scale.horizon, cfg.ppo.epochs * cfg.ppo.minibatches
+    mae = build_mae_for(cfg) if cfg.method.pixels else None
+    env = build_env(cfg)
+    try:
+        base = env.base_env
+        policy = build_policy(cfg, env, torch.device("cpu"), mae)
+        loss_module, _ = build_loss(cfg, policy)
+        td = env.reset()
+        alone = {"physics": time_per_call(lambda: base.sim.step(base._targets), horizon)}
+        if base._renderer is not None:
+            ids = torch.arange(base.num_envs).numpy()
+            alone["render"] = time_per_call(lambda: base._renderer.render(base.sim.render_state(), ids), horizon)
+        with torch.no_grad():
+            if policy.feature_extractor is not None:
+                pixels = td["pixels"]
+                alone["encoder"] = time_per_call(lambda: policy.feature_extractor.module(pixels), horizon)
+                td = policy.feature_extractor(td)
+            alone["policy"] = time_per_call(lambda: policy.actor(td.clone()), horizon)
+            sample = env.rollout(2, policy.rollout_policy, break_when_any_done=False).reshape(-1)
+        minibatch_size = cfg.scale.num_envs * horizon // cfg.ppo.minibatches
+        minibatch = sample[torch.randint(len(sample), (minibatch_size,))].exclude("next")
+        minibatch.update(
+            TensorDict(
+                {key: torch.randn(minibatch_size, 1) for key in ("advantage", "value_target", "state_value")},
+                batch_size=[minibatch_size],
+            )
+        )
+        optimizer = torch.optim.Adam(loss_module.parameters(), lr=1e-4)
+
+        def ppo_step() -> None:
+            losses = loss_module(minibatch)
+            optimizer.zero_grad(set_to_none=True)
+            (losses["loss_objective"] + losses["loss_critic"]).backward()
+            torch.nn.utils.clip_grad_norm_(loss_module.parameters(), cfg.ppo.max_grad_norm)
+            optimizer.step()
+
+        alone["PPO update"] = time_per_call(ppo_step, updates)
+    finally:
+        env.close()
+    return alone
+
+
+def print_stage_table(title: str, in_loop: dict[str, float], alone: dict[str, float]) -> None:
+    print(f"{title}: seconds per iteration, in the loop | measured alone")
+    for stage in STAGES:
+        if stage in in_loop and (in_loop[stage] > 5e-4 or stage in alone):
+            solo = f"{alone[stage]:8.3f}" if stage in alone else f"{'-':>8}"
+            print(f"  {stage:<18} {in_loop[stage]:8.3f} | {solo}")
+    print(f"  {'wall':<18} {in_loop['wall']:8.3f}")
+
+
+def load_note() -> str:
+    one, five, fifteen = os.getloadavg()
+    return f"load average {one:.2f} {five:.2f} {fifteen:.2f} on {os.cpu_count()} cores"
