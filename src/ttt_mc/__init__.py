@@ -5,9 +5,4 @@ Sub-packages, imported one way only:
 ``ttt`` (the test-time-training hook) uses ``models``; ``training`` joins all three.
 """
 
-import os
-
-# MuJoCo picks its OpenGL backend when it is first imported (torchrl imports it too): headless EGL by default.
-os.environ.setdefault("MUJOCO_GL", "egl")
-
 __version__ = "0.1.0"

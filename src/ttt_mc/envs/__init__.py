@@ -23,12 +23,9 @@ A new robot builder returns a ``RobotDescription`` (robot.py) and reuses ``asset
 
 from __future__ import annotations
 
-import os
 from typing import TYPE_CHECKING
 
-os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported anywhere in the package
-
-from ttt_mc.envs.robot import RobotDescription  # noqa: E402
+from ttt_mc.envs.robot import RobotDescription
 
 if TYPE_CHECKING:
     from ttt_mc.envs.factory import make_env
