@@ -20,6 +20,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 from tensordict import TensorDict
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
@@ -30,6 +31,8 @@ from ttt_mc.envs.sim import BatchSim
 from ttt_mc.models.policy import FrozenFeatureExtractor, GaussianActorHead
 from ttt_mc.training import ppo, train
 from ttt_mc.training.builders import build_env, build_loss, build_mae_for, build_policy
+from ttt_mc.training.config import ttt_steps_per_round
+from ttt_mc.ttt import TTTHook
 
 STAGES = ("render", "physics", "env (reward, obs)", "encoder", "policy", "PPO update", "TTT", "everything else")
 TIMED = (
@@ -163,9 +166,31 @@ def stages_alone(cfg: DictConfig) -> dict[str, float]:
             optimizer.step()
 
         alone["PPO update"] = time_per_call(ppo_step, updates)
+        if cfg.method.ttt is not None and cfg.method.ttt.enabled:
+            alone["TTT"] = ttt_round_alone(cfg, mae, sample["pixels"]) / cfg.method.ttt.every_k
     finally:
         env.close()
     return alone
+
+
+def ttt_round_alone(cfg: DictConfig, mae, pixels: torch.Tensor) -> float:
+    """Seconds of one TTT round (``method.ttt``) on a buffer of one iteration's worth of frames."""
+    frames = cfg.scale.num_envs * cfg.scale.horizon
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(frames))
+    buffer.extend(TensorDict({"pixels": pixels[torch.randint(len(pixels), (frames,))]}, batch_size=[frames]))
+    ttt = cfg.method.ttt
+    hook = TTTHook(
+        mae,
+        buffer,
+        every_k=1,
+        steps=ttt_steps_per_round(cfg),
+        batch_size=ttt.batch_size,
+        mask_ratio=ttt.mask_ratio,
+        optimizer=ttt.optimizer,
+        lr=ttt.lr,
+        autocast=cfg.autocast,
+    )
+    return time_per_call(hook.adapt, 1)
 
 
 def print_stage_table(title: str, in_loop: dict[str, float], alone: dict[str, float]) -> None:

@@ -1,54 +1,66 @@
-"""Wall-clock cost of TTT-MC against MVP: the same CPU preset, run side by side, at equal environment steps.
+"""Env steps/s of the pixel loop on the CPU preset, and the wall-clock cost of TTT-MC against MVP.
 
 Each repeat trains ``method=mvp`` and then ``method=ttt`` for the same number of iterations (a multiple of the
-TTT period K, so every TTT run includes its updates), alternating so that machine load hits both alike.
-Timings are the training loop's own wall time (model and environment start-up excluded).
+TTT period K, so every TTT run includes its updates), alternating so that machine load hits both alike; then
+``method=ttt`` once more at 112 px. Timings are the training loop's own wall time (start-up excluded). For
+TTT at 64 px it prints each stage's time per iteration in the loop next to the same stage measured alone.
 
     python benchmarks/throughput.py [--iterations 20] [--repeats 2] [overrides ...]
 
-Last line: ``ttt_over_mvp_wall_ratio=<number>``. The original paper reports TTT costing about 3x MVP.
+Prints ``ttt_steps_per_s_64=`` and ``ttt_steps_per_s_112=`` (targets on 2 cores: >= 1,000 and >= 500); the last
+line is ``ttt_over_mvp_wall_ratio=<number>`` (target <= 1.15; the original paper reports TTT costing about 3x).
 """
 
 from __future__ import annotations
 
 import argparse
-import tempfile
 
-from hydra import compose, initialize_config_dir
-
-from ttt_mc._paths import config_dir
-from ttt_mc.training import train
-
-
-def run(method: str, iterations: int, overrides: list[str]) -> tuple[int, float]:
-    """Frames and loop wall time of one short training run."""
-    with initialize_config_dir(str(config_dir()), version_base=None):
-        cfg = compose(
-            "config",
-            overrides=[f"method={method}", f"scale.iterations={iterations}", "progress=false", *overrides],
-        )
-    with tempfile.TemporaryDirectory() as run_dir:
-        rows = train(cfg, run_dir)
-    return rows[-1]["frames"], rows[-1]["wall_time_s"]
+from stages import compose_config, load_note, print_stage_table, stages_alone, timed_run
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations", type=int, default=20, help="iterations per run (TTT period K=20)")
     parser.add_argument("--repeats", type=int, default=2)
-    parser.add_argument("overrides", nargs="*", help="Hydra overrides applied to both methods")
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides applied to every run")
     args = parser.parse_args()
 
+    print(load_note())
     totals = {"mvp": [0, 0.0], "ttt": [0, 0.0]}
-    print(f"{'repeat':>6} {'method':>6} {'frames':>8} {'wall_s':>8} {'steps/s':>8}")
+    stages = []
+    print(f"{'repeat':>6} {'method':>6} {'px':>4} {'frames':>8} {'wall_s':>8} {'steps/s':>8}")
+
+    def run(method: str, image_size: int, repeat: int) -> tuple[int, float, dict]:
+        cfg = compose_config(
+            [
+                f"method={method}",
+                f"scale.iterations={args.iterations}",
+                f"scale.image_size={image_size}",
+                *args.overrides,
+            ]
+        )
+        rows, in_loop = timed_run(cfg)
+        frames, wall = rows[-1]["frames"], in_loop["wall"] * len(rows)
+        print(f"{repeat:>6} {method:>6} {image_size:>4} {frames:>8} {wall:>8.1f} {frames / wall:>8.1f}")
+        return frames, wall, in_loop
+
     for repeat in range(args.repeats):
         for method in ("mvp", "ttt"):
-            frames, wall = run(method, args.iterations, args.overrides)
+            frames, wall, in_loop = run(method, 64, repeat)
             totals[method][0] += frames
             totals[method][1] += wall
-            print(f"{repeat:>6} {method:>6} {frames:>8} {wall:>8.1f} {frames / wall:>8.1f}")
+            if method == "ttt":
+                stages.append(in_loop)
+    frames_112, wall_112, _ = run("ttt", 112, 0)
+
+    cfg = compose_config(["method=ttt", "scale.image_size=64", *args.overrides])
+    mean = {key: sum(s[key] for s in stages) / len(stages) for key in stages[0]}
+    print_stage_table("ttt at 64 px", mean, stages_alone(cfg))
+    print(load_note())
     for method, (frames, wall) in totals.items():
         print(f"{method}_steps_per_s={frames / wall:.1f}")
+    print(f"ttt_steps_per_s_64={totals['ttt'][0] / totals['ttt'][1]:.1f}")
+    print(f"ttt_steps_per_s_112={frames_112 / wall_112:.1f}")
     print(f"ttt_over_mvp_wall_ratio={totals['ttt'][1] / totals['mvp'][1]:.3f}")
 
 

@@ -65,3 +65,65 @@ def test_threaded_physics_steps_to_the_same_states():
 def test_bad_thread_counts_name_the_value(value):
     with pytest.raises(ValueError, match="physics_threads"):
         make_env("franka_reach", num_envs=2, pixels=False, physics_threads=value)
+
+
+@pytest.mark.parametrize("tokens", [17, 50])
+@pytest.mark.parametrize("bf16", [False, True])
+def test_attention_kernel_matches_sdpa_with_gradients(tokens, bf16):
+    from ttt_mc.models.mae import attend
+
+    torch.manual_seed(0)
+    q, k, v = (torch.randn(4, 3, tokens, 64, requires_grad=True) for _ in range(3))
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+        ours = attend(*(x.to(torch.bfloat16) if bf16 else x for x in (q, k, v)))
+    reference = torch.nn.functional.scaled_dot_product_attention(q, k, v)
+    tolerance = 3e-2 if bf16 else 1e-5
+    torch.testing.assert_close(ours.float(), reference, atol=tolerance, rtol=tolerance)
+    (grad_ours,) = torch.autograd.grad(ours.float().sum(), q)
+    (grad_ref,) = torch.autograd.grad(reference.sum(), q)
+    torch.testing.assert_close(grad_ours, grad_ref, atol=10 * tolerance, rtol=10 * tolerance)
+
+
+def test_cached_features_equal_the_straightforward_path():
+    """The features cached during collection (and filled in for GAE) are bit-identical to encoding each step's
+    frames afresh. (Pool frames equal in-process frames: test_env_reach; our GL path equals mujoco.Renderer:
+    test_render_faults.)"""
+    from torchrl.collectors import Collector
+
+    from ttt_mc.training.ppo import add_next_features
+
+    with initialize_config_dir(str(config_dir()), version_base=None):
+        cfg = compose(
+            "config",
+            overrides=["method=mvp", "scale.num_envs=4", "scale.horizon=6", "scale.image_size=32", "progress=false"],
+        )
+    mae = builders.build_mae_for(cfg)
+    env = builders.build_env(cfg)  # 2 render workers (the CPU preset)
+    policy = builders.build_policy(cfg, env, torch.device("cpu"), mae)
+    collector = Collector(
+        env, policy.rollout_policy, frames_per_batch=24, total_frames=24, auto_register_policy_transforms=False
+    )
+    try:
+        batch = next(iter(collector))
+    finally:
+        collector.shutdown()
+    add_next_features(batch, policy.feature_extractor)
+    encode = policy.feature_extractor.module
+    for t in range(batch.shape[1]):
+        assert torch.equal(batch["cls_feature"][:, t], encode(batch["pixels"][:, t])), t
+        next_features = encode(batch["next", "pixels"][:, t])
+        torch.testing.assert_close(batch["next", "cls_feature"][:, t], next_features, atol=0, rtol=0)
+
+
+def test_ttt_steps_epoch_is_one_pass_over_the_collected_batch():
+    from ttt_mc.training.config import ttt_steps_per_round, validate_config
+
+    with initialize_config_dir(str(config_dir()), version_base=None):
+        cpu = compose("config", overrides=["method=ttt"])
+        paper = compose("config", overrides=["method=ttt", "scale=paper"])
+        bad = compose("config", overrides=["method=ttt", "method.ttt.steps=twice"])
+    assert cpu.method.ttt.steps == "epoch"
+    assert ttt_steps_per_round(cpu) == 16, "the CPU preset keeps its 16 x 64 images per round"
+    assert ttt_steps_per_round(paper) == 8192 // 64
+    with pytest.raises(ValueError, match="method.ttt.steps.*'twice'"):
+        validate_config(bad)

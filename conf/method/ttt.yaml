@@ -4,7 +4,7 @@ pixels: true
 ttt:
   enabled: true
   every_k: 20
-  steps: 16          # 16 x 64 = one pass over a CPU-preset batch (1024 frames)
+  steps: epoch       # one pass over the batch just collected: frames / batch_size (16 x 64 at the CPU preset)
   batch_size: 64
   mask_ratio: 0.75
   optimizer: sgd      # sgd (momentum 0.9, as TTT-MAE) | adam | adamw

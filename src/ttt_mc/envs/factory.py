@@ -21,12 +21,14 @@ def make_env(
     seed: int | None = None,
     num_workers: int | str = 1,
     physics_threads: int | str = 1,
+    pin_memory: bool = False,
     **options: object,
 ) -> PixMCEnv:
     """The PixMC task ``name`` (see ``TASK_NAMES``) as a batched TorchRL env with ``num_envs`` copies.
 
     ``num_workers > 1`` renders across that many processes (one core each); physics stays in this process and
     steps the batch with ``physics_threads`` threads. Both take ``"auto"``: the cores this process may use.
+    ``pin_memory`` puts the pixels in page-locked memory (needs CUDA), for a policy on the GPU.
     ``options``: ``episode_length`` (int, default the spec's) or a task-specific option of that task.
     """
     if name not in TASKS:
@@ -58,6 +60,7 @@ def make_env(
         seed=seed,
         num_workers=min(num_workers, num_envs),
         physics_threads=min(physics_threads, num_envs),
+        pin_memory=pin_memory,
         episode_length=episode_length,
     )
 

@@ -56,6 +56,7 @@ class PixMCEnv(EnvBase):
         seed: int | None = None,
         num_workers: int = 1,
         physics_threads: int = 1,
+        pin_memory: bool = False,
         episode_length: int | None = None,
     ) -> None:
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
@@ -64,6 +65,7 @@ class PixMCEnv(EnvBase):
         self.num_envs = num_envs
         self.image_size = image_size
         self.from_pixels = pixels
+        self.pin_memory = pin_memory  # pixels in page-locked memory, for one asynchronous copy to the GPU per step
         self.episode_length = episode_length or task.episode_length
         self.sim = BatchSim(self.model, self.robot, num_envs, nthread=physics_threads)
         self._speed = C.CONTROL_DT * C.ACTION_SCALE * np.asarray(self.robot.speed_scale)
@@ -181,7 +183,8 @@ class PixMCEnv(EnvBase):
         }
         if self._renderer is not None:
             # one copy: the shared buffer is reused by the next render, and CHW should be contiguous
-            pixels = torch.from_numpy(self._renderer.pixels).permute(0, 3, 1, 2).contiguous()
+            frames = torch.from_numpy(self._renderer.pixels).permute(0, 3, 1, 2)
+            pixels = torch.empty(frames.shape, dtype=torch.uint8, pin_memory=self.pin_memory).copy_(frames)
             obs["pixels"] = pixels.to(self.device)
         return TensorDict(obs, batch_size=self.batch_size, device=self.device)
 

@@ -103,6 +103,23 @@ def _sincos_1d(dim: int, positions: torch.Tensor) -> torch.Tensor:
     return torch.cat([torch.sin(out), torch.cos(out)], 1)
 
 
+SHORT_SEQUENCE = 32  # tokens; at most this many, CPU attention uses the plain fp32 product below
+
+
+def attend(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+    """softmax(q k^T / sqrt(d)) v with the fastest kernel for the shape.
+
+    torch's CPU SDPA kernels are tiled for long sequences: for the 17 tokens of a 64-px image they are about 4x
+    slower than two small fp32 matmuls and a softmax (outside autocast, which would make the matmuls bf16 and
+    slow again). Longer sequences (112 px and up, and GPUs) use SDPA.
+    """
+    if q.device.type != "cpu" or q.shape[-2] > SHORT_SEQUENCE:
+        return F.scaled_dot_product_attention(q, k, v)
+    with torch.autocast("cpu", enabled=False):
+        scores = (q.float() * q.shape[-1] ** -0.5) @ k.float().transpose(-2, -1)
+        return (scores.softmax(dim=-1) @ v.float()).to(q.dtype)
+
+
 class Attention(nn.Module):
     """Multi-head self-attention with a fused qkv projection (timm names ``qkv``, ``proj``)."""
 
@@ -117,7 +134,7 @@ class Attention(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         n, t, d = x.shape
         q, k, v = self.qkv(x).reshape(n, t, 3, self.num_heads, d // self.num_heads).permute(2, 0, 3, 1, 4)
-        x = F.scaled_dot_product_attention(q, k, v)
+        x = attend(q, k, v)
         return self.proj(x.transpose(1, 2).reshape(n, t, d))
 
 

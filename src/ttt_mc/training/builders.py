@@ -29,6 +29,7 @@ from ttt_mc.models.policy import (
     ValueHead,
 )
 from ttt_mc.pretrain import warmup_decoder
+from ttt_mc.training.config import resolve_device
 
 # Task-config keys that describe training, not the scene; every other non-null key is an env option.
 TASK_TRAINING_KEYS = ("name", "iterations", "lr_state", "lr_pixels")
@@ -40,7 +41,11 @@ def task_options(task_cfg: DictConfig) -> dict:
 
 
 def build_env(cfg: DictConfig) -> TransformedEnv:
-    """The batched PixMC task on the CPU, with a per-episode return (``episode_reward``)."""
+    """The batched PixMC task on the CPU, with a per-episode return (``episode_reward``).
+
+    With the policy on CUDA the pixels come in pinned memory, so the collector's one copy per step to the GPU
+    is asynchronous.
+    """
     env = make_env(
         cfg.task.name,
         num_envs=cfg.scale.num_envs,
@@ -49,6 +54,7 @@ def build_env(cfg: DictConfig) -> TransformedEnv:
         seed=cfg.seed,
         num_workers=cfg.scale.num_workers,
         physics_threads=cfg.scale.physics_threads,
+        pin_memory=cfg.method.pixels and resolve_device(cfg.device).type == "cuda",
         **task_options(cfg.task),
     )
     return TransformedEnv(env, RewardSum())

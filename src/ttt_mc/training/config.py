@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import torch
 from omegaconf import DictConfig
 
@@ -27,6 +29,20 @@ def total_iterations(cfg: DictConfig) -> int:
     return int(cfg.scale.iterations if cfg.scale.iterations is not None else cfg.task.iterations)
 
 
+def ttt_steps_per_round(cfg: DictConfig) -> int:
+    """``method.ttt.steps``: a positive count, or ``epoch`` = one pass over the batch just collected.
+
+    ``epoch`` is ceil(num_envs x horizon / batch_size) steps: 16 x 64 images at the CPU preset (1,024 frames),
+    128 x 64 at PixMC's scale (8,192 frames), the paper's round over the whole collected o^pix.
+    """
+    steps = cfg.method.ttt.steps
+    if steps == "epoch":
+        return math.ceil(cfg.scale.num_envs * cfg.scale.horizon / cfg.method.ttt.batch_size)
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps <= 0:
+        raise ValueError(f"method.ttt.steps must be a positive integer or 'epoch', got {steps!r}")
+    return steps
+
+
 def validate_config(cfg: DictConfig) -> None:
     """Raise ``ValueError`` for counts that are not positive and for shapes that cannot work."""
     for name, getter in POSITIVE_INTS:
@@ -41,6 +57,9 @@ def validate_config(cfg: DictConfig) -> None:
             f"num_envs x horizon = {frames} frames cannot be split into ppo.minibatches={cfg.ppo.minibatches}"
             " equal minibatches"
         )
+    if cfg.method.ttt is not None and cfg.method.ttt.enabled:
+        _require_positive_int("method.ttt.batch_size", cfg.method.ttt.batch_size)
+        ttt_steps_per_round(cfg)
     if cfg.ppo.lr_schedule not in LR_SCHEDULES:
         raise ValueError(f"ppo.lr_schedule={cfg.ppo.lr_schedule!r}; expected one of {LR_SCHEDULES}")
     for name in ("clip_epsilon", "gamma", "gae_lambda"):

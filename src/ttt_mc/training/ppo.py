@@ -31,7 +31,7 @@ from ttt_mc.training.builders import (
     build_policy,
     warm_up_decoder_if_missing,
 )
-from ttt_mc.training.config import resolve_device, total_iterations, validate_config
+from ttt_mc.training.config import resolve_device, total_iterations, ttt_steps_per_round, validate_config
 from ttt_mc.training.run_dir import RunDir
 from ttt_mc.ttt import TTTHook
 
@@ -89,7 +89,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
     policy = build_policy(cfg, env, device, mae)
     loss_module, gae = build_loss(cfg, policy)
     lr0 = cfg.task.lr_pixels if cfg.method.pixels else cfg.task.lr_state
-    optimizer = torch.optim.Adam(loss_module.parameters(), lr=lr0)
+    optimizer = torch.optim.Adam(loss_module.parameters(), lr=lr0, fused=True)  # one kernel, not a loop per tensor
 
     iterations = total_iterations(cfg)
     frames_per_batch = cfg.scale.num_envs * cfg.scale.horizon
@@ -105,7 +105,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
             mae,
             buffer,
             every_k=ttt_cfg.every_k,
-            steps=ttt_cfg.steps,
+            steps=ttt_steps_per_round(cfg),
             batch_size=ttt_cfg.batch_size,
             mask_ratio=ttt_cfg.mask_ratio,
             optimizer=ttt_cfg.optimizer,
