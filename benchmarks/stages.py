@@ -9,30 +9,33 @@ Shared by ``oracle_throughput.py`` and ``throughput.py``.
 
 from __future__ import annotations
 
-import contextlib
 import os
-import tempfile
-import time
-from collections import defaultdict
-from collections.abc import Callable, Iterator
 
-import torch
-from hydra import compose, initialize_config_dir
-from omegaconf import DictConfig
-from tensordict import TensorDict
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from torchrl.objectives import ClipPPOLoss
-from torchrl.objectives.value import GAE
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # as the CLI does: idle torch threads sleep, not spin
 
-from ttt_mc._paths import config_dir
-from ttt_mc.envs.pixmc_env import PixMCEnv
-from ttt_mc.envs.render import LocalRenderer, RenderPool
-from ttt_mc.envs.sim import BatchSim
-from ttt_mc.models.policy import FrozenFeatureExtractor, GaussianActorHead
-from ttt_mc.training import ppo, train
-from ttt_mc.training.builders import build_env, build_loss, build_mae_for, build_policy
-from ttt_mc.training.config import ttt_steps_per_round
-from ttt_mc.ttt import TTTHook
+import contextlib  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from collections import defaultdict  # noqa: E402
+from collections.abc import Callable, Iterator  # noqa: E402
+
+import torch  # noqa: E402
+from hydra import compose, initialize_config_dir  # noqa: E402
+from omegaconf import DictConfig  # noqa: E402
+from tensordict import TensorDict  # noqa: E402
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer  # noqa: E402
+from torchrl.objectives import ClipPPOLoss  # noqa: E402
+from torchrl.objectives.value import GAE  # noqa: E402
+
+from ttt_mc._paths import config_dir  # noqa: E402
+from ttt_mc.envs.pixmc_env import PixMCEnv  # noqa: E402
+from ttt_mc.envs.render import LocalRenderer, RenderPool  # noqa: E402
+from ttt_mc.envs.sim import BatchSim  # noqa: E402
+from ttt_mc.models.policy import FrozenFeatureExtractor, GaussianActorHead  # noqa: E402
+from ttt_mc.training import ppo, train  # noqa: E402
+from ttt_mc.training.builders import build_env, build_loss, build_mae_for, build_policy  # noqa: E402
+from ttt_mc.training.config import ttt_steps_per_round  # noqa: E402
+from ttt_mc.ttt import TTTHook  # noqa: E402
 
 STAGES = ("render", "physics", "env (reward, obs)", "encoder", "policy", "PPO update", "TTT", "everything else")
 TIMED = (

@@ -127,3 +127,24 @@ def test_ttt_steps_epoch_is_one_pass_over_the_collected_batch():
     assert ttt_steps_per_round(paper) == 8192 // 64
     with pytest.raises(ValueError, match="method.ttt.steps.*'twice'"):
         validate_config(bad)
+
+
+def test_spinning_torch_threads_beside_render_workers_are_warned_about(monkeypatch):
+    from ttt_mc.training.config import set_torch_threads
+
+    with initialize_config_dir(str(config_dir()), version_base=None):
+        cfg = compose("config", overrides=["method=mvp", "scale.threads=2", "scale.num_workers=2"])
+    before = torch.get_num_threads()
+    try:
+        monkeypatch.setenv("OMP_WAIT_POLICY", "active")
+        with pytest.warns(UserWarning, match="OMP_WAIT_POLICY=PASSIVE"):
+            set_torch_threads(cfg)
+        assert torch.get_num_threads() == 2
+        monkeypatch.setenv("OMP_WAIT_POLICY", "PASSIVE")
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            set_torch_threads(cfg)
+    finally:
+        torch.set_num_threads(before)

@@ -6,11 +6,17 @@ with it (``scale.iterations=300``) are applied on top, group choices (``task=...
 
 from __future__ import annotations
 
-import hydra
-from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, OmegaConf
+import os
 
-from ttt_mc._paths import config_dir
+# torch's OpenMP threads spin while they wait for work; beside the render worker processes on the same cores they
+# must sleep instead. OpenMP reads this once, when torch loads it, so it is set before anything imports torch.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import hydra  # noqa: E402
+from hydra.core.hydra_config import HydraConfig  # noqa: E402
+from omegaconf import DictConfig, OmegaConf  # noqa: E402
+
+from ttt_mc._paths import config_dir  # noqa: E402
 
 # hydra.run.dir: a resumed run writes into the folder it continues, a new run into runs/<task>_<method>_<time>.
 OmegaConf.register_new_resolver("resume_or", lambda resume, default: default if resume is None else resume)

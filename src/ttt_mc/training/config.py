@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import os
+import warnings
 
 import torch
 from omegaconf import DictConfig
@@ -66,6 +68,26 @@ def validate_config(cfg: DictConfig) -> None:
         value = cfg.ppo[name]
         if not 0.0 < value <= 1.0:
             raise ValueError(f"ppo.{name} must be in (0, 1], got {value!r}")
+
+
+def set_torch_threads(cfg: DictConfig) -> None:
+    """``scale.threads`` torch threads (null: torch's default); warns where they would spin against render workers.
+
+    OpenMP threads busy-wait between parallel regions unless ``OMP_WAIT_POLICY=PASSIVE`` was set before torch
+    loaded (``python -m ttt_mc`` sets it); on a small machine, spinning threads and render worker processes
+    take each other's cores and a pixel iteration takes many times longer.
+    """
+    threads = cfg.scale.threads
+    if not threads:
+        return
+    torch.set_num_threads(int(threads))
+    passive = os.environ.get("OMP_WAIT_POLICY", "").upper() == "PASSIVE"
+    if int(threads) > 1 and cfg.method.pixels and cfg.scale.num_workers != 1 and not passive:
+        warnings.warn(
+            f"scale.threads={threads} beside render workers without OMP_WAIT_POLICY=PASSIVE: torch's threads "
+            "will spin against the workers. Set OMP_WAIT_POLICY=PASSIVE before starting Python, or scale.threads=1",
+            stacklevel=2,
+        )
 
 
 def resolve_device(name: str) -> torch.device:

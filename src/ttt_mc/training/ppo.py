@@ -31,7 +31,13 @@ from ttt_mc.training.builders import (
     build_policy,
     warm_up_decoder_if_missing,
 )
-from ttt_mc.training.config import resolve_device, total_iterations, ttt_steps_per_round, validate_config
+from ttt_mc.training.config import (
+    resolve_device,
+    set_torch_threads,
+    total_iterations,
+    ttt_steps_per_round,
+    validate_config,
+)
 from ttt_mc.training.run_dir import RunDir
 from ttt_mc.ttt import TTTHook
 
@@ -77,8 +83,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
     validate_config(cfg)
     run = RunDir(run_dir)
     device = resolve_device(cfg.device)
-    if cfg.scale.threads:
-        torch.set_num_threads(int(cfg.scale.threads))
+    set_torch_threads(cfg)
     seed_everything(cfg.seed)
 
     # ---- models first: a bad encoder name or checkpoint fails before any environment starts ----
