@@ -29,7 +29,7 @@ from ttt_mc.models.policy import (
     ValueHead,
 )
 from ttt_mc.pretrain import warmup_decoder
-from ttt_mc.training.config import resolve_device
+from ttt_mc.training.config import physics_threads, resolve_device
 
 # Task-config keys that describe training, not the scene; every other non-null key is an env option.
 TASK_TRAINING_KEYS = ("name", "iterations", "lr_state", "lr_pixels")
@@ -53,7 +53,7 @@ def build_env(cfg: DictConfig) -> TransformedEnv:
         pixels=cfg.method.pixels,
         seed=cfg.seed,
         num_workers=cfg.scale.num_workers,
-        physics_threads=cfg.scale.physics_threads,
+        physics_threads=physics_threads(cfg),
         pin_memory=cfg.method.pixels and resolve_device(cfg.device).type == "cuda",
         **task_options(cfg.task),
     )

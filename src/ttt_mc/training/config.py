@@ -45,13 +45,18 @@ def ttt_steps_per_round(cfg: DictConfig) -> int:
     return steps
 
 
+def physics_threads(cfg: DictConfig) -> int | str:
+    """``scale.physics_threads``; run folders saved before it existed stepped with one thread per render worker."""
+    return cfg.scale.get("physics_threads", cfg.scale.num_workers)
+
+
 def validate_config(cfg: DictConfig) -> None:
     """Raise ``ValueError`` for counts that are not positive and for shapes that cannot work."""
     for name, getter in POSITIVE_INTS:
         _require_positive_int(name, getter(cfg))
-    for name in ("num_workers", "physics_threads"):
-        if cfg.scale[name] != "auto":
-            _require_positive_int(f"scale.{name} (or 'auto')", cfg.scale[name])
+    for name, value in (("num_workers", cfg.scale.num_workers), ("physics_threads", physics_threads(cfg))):
+        if value != "auto":
+            _require_positive_int(f"scale.{name} (or 'auto')", value)
     _require_positive_int("iterations (scale.iterations or task.iterations)", total_iterations(cfg))
     frames = cfg.scale.num_envs * cfg.scale.horizon
     if frames % cfg.ppo.minibatches:
