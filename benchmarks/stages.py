@@ -19,6 +19,7 @@ import time  # noqa: E402
 from collections import defaultdict  # noqa: E402
 from collections.abc import Callable, Iterator  # noqa: E402
 
+import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from hydra import compose, initialize_config_dir  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
@@ -130,6 +131,17 @@ def time_per_call(fn: Callable[[], object], calls: int) -> float:
     return time.perf_counter() - start
 
 
+def physics_alone(env: PixMCEnv, steps: int) -> float:
+    """Seconds for ``steps`` batched physics steps driven as the env drives them (random delta targets)."""
+    rng = np.random.default_rng(0)
+    targets = [env._targets]
+    for _ in range(steps + 1):
+        action = rng.uniform(-1.0, 1.0, size=env._targets.shape)
+        targets.append(np.clip(targets[-1] + env._speed * action, env.sim.lower, env.sim.upper))
+    queue = iter(targets[1:])
+    return time_per_call(lambda: env.sim.step(next(queue)), steps)
+
+
 def stages_alone(cfg: DictConfig) -> dict[str, float]:
     """Each stage of one iteration measured on its own, at the sizes of ``cfg`` (seconds per iteration)."""
     horizon, updates = cfg.scale.horizon, cfg.ppo.epochs * cfg.ppo.minibatches
@@ -140,7 +152,7 @@ def stages_alone(cfg: DictConfig) -> dict[str, float]:
         policy = build_policy(cfg, env, torch.device("cpu"), mae)
         loss_module, _ = build_loss(cfg, policy)
         td = env.reset()
-        alone = {"physics": time_per_call(lambda: base.sim.step(base._targets), horizon)}
+        alone = {"physics": physics_alone(base, horizon)}
         if base._renderer is not None:
             ids = torch.arange(base.num_envs).numpy()
             alone["render"] = time_per_call(lambda: base._renderer.render(base.sim.render_state(), ids), horizon)
