@@ -6,6 +6,8 @@ import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # as the CLI: torch's idle threads sleep beside render workers
+
 
 class TornFile:
     """A file whose write stores half of the bytes and then fails, as a full disk would."""

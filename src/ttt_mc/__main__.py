@@ -14,14 +14,18 @@ from __future__ import annotations
 import os
 import sys
 
-import hydra
-from hydra import compose, initialize_config_dir
-from hydra.core.hydra_config import HydraConfig
-from hydra.errors import HydraException, MissingConfigException
-from omegaconf import DictConfig, OmegaConf
+# torch's OpenMP threads spin while they wait for work; beside the render worker processes on the same cores they
+# must sleep instead. OpenMP reads this once, when torch loads it, so the CLI sets it before anything imports torch.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from ttt_mc._paths import config_dir
-from ttt_mc.errors import ConfigError, UserError
+import hydra  # noqa: E402
+from hydra import compose, initialize_config_dir  # noqa: E402
+from hydra.core.hydra_config import HydraConfig  # noqa: E402
+from hydra.errors import HydraException, MissingConfigException  # noqa: E402
+from omegaconf import DictConfig, OmegaConf  # noqa: E402
+
+from ttt_mc._paths import config_dir  # noqa: E402
+from ttt_mc.errors import ConfigError, UserError  # noqa: E402
 
 USER_ERROR_STATUS = 2
 

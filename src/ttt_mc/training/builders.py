@@ -53,10 +53,16 @@ def build_env(
     image_size: int,
     pixels: bool,
     seed: int,
-    num_workers: int,
+    num_workers: int | str,
+    physics_threads: int | str = 1,
+    pin_memory: bool = False,
     options: dict | None = None,
 ) -> TransformedEnv:
-    """The batched PixMC task on the CPU, with a per-episode return (``episode_reward``)."""
+    """The batched PixMC task on the CPU, with a per-episode return (``episode_reward``).
+
+    ``pin_memory``: pixels in page-locked memory, so that the collector's one copy per step to a CUDA policy is
+    asynchronous.
+    """
     env = make_env(
         task,
         num_envs=num_envs,
@@ -64,6 +70,8 @@ def build_env(
         pixels=pixels,
         seed=seed,
         num_workers=num_workers,
+        physics_threads=physics_threads,
+        pin_memory=pin_memory,
         **(options or {}),
     )
     return TransformedEnv(env, RewardSum())
@@ -206,14 +214,15 @@ def build_buffer(frames_per_batch: int, minibatches: int, device: torch.device) 
 
 
 def build_ttt_hook(
-    mae: MaskedAutoencoderViT, buffer: TensorDictReplayBuffer, ttt: Mapping, *, autocast: bool, seed: int
+    mae: MaskedAutoencoderViT, buffer: TensorDictReplayBuffer, ttt: Mapping, *, steps: int, autocast: bool, seed: int
 ) -> TTTHook:
-    """The TTT hook with the method's settings (``every_k``, ``steps``, ``batch_size``, ``mask_ratio``, ...)."""
+    """The TTT hook with the method's settings (``every_k``, ``batch_size``, ``mask_ratio``, ...) and ``steps``
+    per round (``config.ttt_steps_per_round`` resolves ``epoch``)."""
     return TTTHook(
         mae,
         buffer,
         every_k=ttt["every_k"],
-        steps=ttt["steps"],
+        steps=steps,
         batch_size=ttt["batch_size"],
         mask_ratio=ttt["mask_ratio"],
         optimizer=ttt["optimizer"],

@@ -64,6 +64,14 @@ def learning_rate() -> Any:
     return setting("a learning rate in (0, 1]", lambda value: 0 < value <= 1)
 
 
+def count_or(word: str) -> Any:
+    """A positive integer or the keyword ``word`` (``auto``, ``epoch``)."""
+    return setting(
+        f"a positive integer (at most 1e9) or {word!r}",
+        lambda value: value == word or (_is_instance(int, value) and 1 <= value <= MAX_COUNT),
+    )
+
+
 def one_of(names: tuple[str, ...] | list[str]) -> Any:
     return setting(f"one of {', '.join(names)}", lambda value: value in names)
 
@@ -86,7 +94,7 @@ class TTTConfig:
 
     enabled: bool
     every_k: int = count()
-    steps: int = count()
+    steps: int | str = count_or("epoch")  # epoch: one pass over the batch just collected
     batch_size: int = count()
     mask_ratio: float = unit_interval(high_open=True)
     optimizer: str = one_of(OPTIMIZERS)
@@ -121,7 +129,8 @@ class ScaleConfig:
     horizon: int = count()
     image_size: int = count()  # the wrist-camera resolution, which the encoder is built at
     iterations: int | None = count()  # null: the task's PixMC iteration count
-    num_workers: int = count()
+    num_workers: int | str = count_or("auto")  # render worker processes; auto: one per available core
+    physics_threads: int | str = count_or("auto")  # MuJoCo threads stepping the batch; auto: all available cores
     checkpoint_every: int = count()
     threads: int | None = count()
 
@@ -293,6 +302,31 @@ def total_iterations(cfg: DictConfig | TrainConfig) -> int:
     return int(cfg.scale.iterations if cfg.scale.iterations is not None else cfg.task.iterations)
 
 
+def ttt_steps_per_round(steps: int | str, frames_per_batch: int, batch_size: int) -> int:
+    """``method.ttt.steps``: a count, or ``epoch`` = ceil(frames / batch_size), one pass over the batch just
+    collected (16 x 64 images at the CPU preset, 128 x 64 at PixMC's scale: the paper's round over o^pix)."""
+    return math.ceil(frames_per_batch / batch_size) if steps == "epoch" else int(steps)
+
+
+def set_torch_threads(threads: int | None, *, pixels: bool, num_workers: int | str) -> None:
+    """``scale.threads`` torch threads (null: torch's default); warns where they would spin against render workers.
+
+    OpenMP threads busy-wait between parallel regions unless ``OMP_WAIT_POLICY=PASSIVE`` was set before torch
+    loaded (``python -m ttt_mc`` sets it); on a small machine, spinning threads and render worker processes
+    take each other's cores and a pixel iteration takes many times longer.
+    """
+    if not threads:
+        return
+    torch.set_num_threads(int(threads))
+    passive = os.environ.get("OMP_WAIT_POLICY", "").upper() == "PASSIVE"
+    if int(threads) > 1 and pixels and num_workers != 1 and not passive:
+        warnings.warn(
+            f"scale.threads={threads} beside render workers without OMP_WAIT_POLICY=PASSIVE: torch's threads "
+            "will spin against the workers. Set OMP_WAIT_POLICY=PASSIVE before starting Python, or scale.threads=1",
+            stacklevel=2,
+        )
+
+
 def available_cpus() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
@@ -361,9 +395,9 @@ def check_scale(config: TrainConfig) -> None:
             f"ppo.minibatches={config.ppo.minibatches}: expected a divisor of scale.num_envs x scale.horizon = {frames}"
         )
     cpus = available_cpus()
-    for name in ("num_workers", "threads"):
+    for name in ("num_workers", "physics_threads", "threads"):
         value = getattr(config.scale, name)
-        if value is not None and value > cpus:
+        if isinstance(value, int) and value > cpus:
             raise ConfigError(f"scale.{name}={value}: expected at most the {cpus} CPU cores of this machine")
 
 

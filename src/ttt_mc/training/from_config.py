@@ -12,17 +12,21 @@ from torchrl.envs import EnvBase, TransformedEnv
 
 from ttt_mc.models import CheckpointInfo, MaskedAutoencoderViT
 from ttt_mc.training.builders import PolicyModules, build_env, build_mae_for, build_policy, task_options
+from ttt_mc.training.config import resolve_device
 
 
-def env_from_config(cfg: DictConfig, *, num_envs: int, seed: int, num_workers: int | None = None) -> TransformedEnv:
-    """``cfg.task`` (scene options and reward scales included) at ``cfg.scale.image_size``, ``num_envs`` copies."""
+def env_from_config(cfg: DictConfig, *, num_envs: int, seed: int) -> TransformedEnv:
+    """``cfg.task`` (scene options and reward scales included) at ``cfg.scale.image_size``, ``num_envs`` copies;
+    pixels pinned for a policy on CUDA."""
     return build_env(
         cfg.task.name,
         num_envs=num_envs,
         image_size=cfg.scale.image_size,
         pixels=cfg.method.pixels,
         seed=seed,
-        num_workers=cfg.scale.num_workers if num_workers is None else num_workers,
+        num_workers=cfg.scale.num_workers,
+        physics_threads=cfg.scale.physics_threads,
+        pin_memory=cfg.method.pixels and resolve_device(cfg.device).type == "cuda",
         options=task_options(cfg.task),
     )
 

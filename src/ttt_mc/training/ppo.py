@@ -40,7 +40,13 @@ from ttt_mc.training.builders import (
     build_ttt_hook,
     warm_up_decoder_if_missing,
 )
-from ttt_mc.training.config import resolve_device, total_iterations, validate_config
+from ttt_mc.training.config import (
+    resolve_device,
+    set_torch_threads,
+    total_iterations,
+    ttt_steps_per_round,
+    validate_config,
+)
 from ttt_mc.training.from_config import env_from_config, mae_from_config, policy_from_config
 from ttt_mc.training.interrupt import StopOnSignal, TrainingInterrupted
 from ttt_mc.training.metrics import iteration_row, log_row, progress_postfix
@@ -227,10 +233,19 @@ def build_training(cfg: DictConfig, device: torch.device, *, fresh: bool) -> Tra
         policy=policy,
         loss_module=loss_module,
         gae=gae,
-        optimizer=torch.optim.Adam(loss_module.parameters(), lr=lr0),
+        optimizer=torch.optim.Adam(loss_module.parameters(), lr=lr0, fused=True),  # one kernel, not one per tensor
         lr0=lr0,
         buffer=buffer,
-        ttt=build_ttt_hook(mae, buffer, ttt_cfg, autocast=cfg.autocast, seed=cfg.seed) if use_ttt else None,
+        ttt=build_ttt_hook(
+            mae,
+            buffer,
+            ttt_cfg,
+            steps=ttt_steps_per_round(ttt_cfg.steps, frames_per_batch, ttt_cfg.batch_size),
+            autocast=cfg.autocast,
+            seed=cfg.seed,
+        )
+        if use_ttt
+        else None,
         collector=build_collector(env, policy.rollout_policy, frames_per_batch=frames_per_batch, device=device),
     )
 
@@ -297,8 +312,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
     validate_config(cfg)
     run, device, iterations = RunDir(run_dir), resolve_device(cfg.device), total_iterations(cfg)
     saved = run.load_checkpoint() if cfg.resume else None
-    if cfg.scale.threads:
-        torch.set_num_threads(int(cfg.scale.threads))
+    set_torch_threads(cfg.scale.threads, pixels=cfg.method.pixels, num_workers=cfg.scale.num_workers)
     seed_everything(cfg.seed)
     t = build_training(cfg, device, fresh=saved is None)
     frames_per_batch = cfg.scale.num_envs * cfg.scale.horizon
