@@ -189,3 +189,42 @@ def test_importing_models_loads_no_mujoco_and_no_gl():
         """
     )
     assert result.returncode == 0, result.stderr
+
+
+def test_training_stops_when_a_worker_dies_mid_run(tmp_path, monkeypatch):
+    from hydra import compose, initialize_config_dir
+
+    from ttt_mc._paths import config_dir
+    from ttt_mc.envs.render import RenderPool
+    from ttt_mc.training import train
+
+    pools, calls = [], []
+    original = RenderPool.render
+
+    def render_then_lose_a_worker(self, state, ids):
+        pools.append(self)
+        calls.append(1)
+        if len(calls) == 6:  # in the second iteration: the worker is gone before the env asks it to draw
+            os.kill(self.worker_pids[0], signal.SIGKILL)
+        return original(self, state, ids)
+
+    monkeypatch.setattr(RenderPool, "render", render_then_lose_a_worker)
+    with initialize_config_dir(str(config_dir()), version_base=None):
+        cfg = compose(
+            "config",
+            overrides=[
+                "method=mvp",
+                "scale.num_envs=4",
+                "scale.horizon=4",
+                "scale.image_size=16",
+                "scale.iterations=3",
+                "scale.threads=1",
+                "ppo.epochs=1",
+                "ppo.minibatches=2",
+                "progress=false",
+            ],
+        )
+    before = {p.name for p in SHM.iterdir()}
+    with pytest.raises(RenderWorkerError, match=r"render worker 0 \(pid \d+, envs 0\.\.1\) died"):
+        train(cfg, tmp_path)
+    assert_cleaned_up(pools[0], before)
