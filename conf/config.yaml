@@ -5,6 +5,7 @@ defaults:
   - encoder: vit_tiny
   - scale: cpu
   - _self_
+  - override hydra/launcher: local   # -m grids: parallel runs on this machine (hydra/launcher=slurm on a cluster)
 
 seed: 0
 device: auto          # auto | cpu | cuda | cuda:N
@@ -31,9 +32,12 @@ ppo:                  # PixMC / MVP defaults (spec section 3)
 hydra:
   run:
     dir: ${resume_or:${resume},runs/${task.name}_${method.name}_${now:%Y%m%d-%H%M%S}}  # a resumed run stays in its folder
-  sweep:
-    dir: runs/multirun_${now:%Y%m%d-%H%M%S}
-    subdir: ${hydra.job.num}
+  sweep:               # -m: one folder per run, named by its overrides, so re-running a grid skips or resumes
+    dir: runs/multirun  # experiment configs name their own (runs/<experiment>)
+    subdir: ${ttt_mc.run_folder:${hydra.job.override_dirname}}
   job:
     name: train
     chdir: false
+    config:
+      override_dirname:
+        exclude_keys: [experiment, resume, progress, device, scale.threads, scale.num_workers]

@@ -8,12 +8,15 @@ from __future__ import annotations
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from ttt_mc._paths import config_dir
+from ttt_mc.experiments.runner import prepare_sweep_run, register_resolvers
 
 # hydra.run.dir: a resumed run writes into the folder it continues, a new run into runs/<task>_<method>_<time>.
 OmegaConf.register_new_resolver("resume_or", lambda resume, default: default if resume is None else resume)
+register_resolvers()  # -m grids: run folder names and the number of parallel runs
 
 
 def resumed_config(cfg: DictConfig, overrides: list[str]) -> DictConfig:
@@ -43,6 +46,10 @@ def main(cfg: DictConfig) -> None:
     run_dir = HydraConfig.get().runtime.output_dir
     if cfg.resume:
         cfg, run_dir = resumed_config(cfg, list(HydraConfig.get().overrides.task)), cfg.resume
+    elif HydraConfig.get().mode == RunMode.MULTIRUN:
+        cfg = prepare_sweep_run(cfg, run_dir)
+        if cfg is None:
+            return  # this run of the grid finished earlier
     rows = train(cfg, run_dir)
     last = rows[-1] if rows else {}
     print(
