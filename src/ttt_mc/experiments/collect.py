@@ -1,0 +1,222 @@
+"""Every run of a sweep folder in one tidy CSV: a row per training iteration and a row per evaluation.
+
+A run folder is any folder below the sweep that holds ``config.yaml`` and ``metrics.csv`` (what training
+writes). Each row carries the run's identity (``run``: its path below the sweep) and the settings that tell
+runs apart (:data:`RUN_FIELDS`: task, method, seed, learning rates, scale, shift), then its measurements:
+
+- ``kind=train``: one row per line of ``metrics.csv`` (iteration, frames, wall time, success rate, ...);
+- ``kind=eval``: one row per evaluation found under ``RUN/eval/``. Summaries are read when present
+  (``summary*.json`` / ``summary*.yaml``: a mapping or a list of them; ``summary*.csv``: a row each), otherwise
+  each per-episode CSV (a ``success`` column, one row per episode) is summarised here. The condition an
+  evaluation ran under (:data:`EVAL_FIELDS`: task, distractor, object, adapt) is taken from the summary, then
+  from a ``config.yaml`` beside it, then from ``key=value`` parts of its path below ``eval/``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Iterator
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from ttt_mc._io import atomic_write_bytes
+
+TIDY_FILE = "results.csv"
+# column -> where a run's config keeps it (the first key present wins: scene options may live in task.env).
+RUN_FIELDS: dict[str, tuple[str, ...]] = {
+    "task": ("task.name",),
+    "method": ("method.name",),
+    "seed": ("seed",),
+    "encoder": ("encoder.name",),
+    "scale": ("scale.name",),
+    "num_envs": ("scale.num_envs",),
+    "horizon": ("scale.horizon",),
+    "image_size": ("scale.image_size",),
+    "iterations": ("scale.iterations", "task.iterations"),
+    "lr_pixels": ("task.lr_pixels",),
+    "lr_state": ("task.lr_state",),
+    "ttt_lr": ("method.ttt.lr",),
+    "ttt_every_k": ("method.ttt.every_k",),
+    "ttt_optimizer": ("method.ttt.optimizer",),
+    "distractor": ("task.env.distractor", "task.distractor"),
+    "object": ("task.env.object", "task.object"),
+}
+# column -> the names an evaluation's summary, config or path may give it.
+EVAL_FIELDS: dict[str, tuple[str, ...]] = {
+    "eval_task": ("eval_task", "task.name", "task"),
+    "eval_distractor": ("eval_distractor", "task.env.distractor", "task.distractor", "distractor"),
+    "eval_object": ("eval_object", "task.env.object", "task.object", "object"),
+    "adapt": ("adapt.mode", "adapt"),
+}
+EPISODE_MEASURES = {"success": "success_rate", "return": "mean_return", "length": "mean_length"}
+
+
+def find_runs(sweep: str | Path) -> list[Path]:
+    """Run folders below ``sweep`` (or ``sweep`` itself), sorted; evaluation and Hydra folders are not runs."""
+    sweep = Path(sweep)
+    if not sweep.is_dir():
+        raise FileNotFoundError(f"sweep folder {sweep} does not exist")
+    candidates = [sweep, *(path.parent for path in sweep.rglob("metrics.csv"))]
+    return sorted(
+        {
+            path
+            for path in candidates
+            if (path / "config.yaml").is_file()
+            and (path / "metrics.csv").is_file()
+            and not {"eval", ".hydra"} & set(path.relative_to(sweep).parts)
+        }
+    )
+
+
+def _select(node: object, dotted: str) -> object:
+    """``node[a][b]`` for ``a.b`` in a nested mapping (or DictConfig), ``None`` when any part is absent."""
+    for part in dotted.split("."):
+        if not isinstance(node, (dict, DictConfig)) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
+def _first(node: object, keys: tuple[str, ...]) -> object:
+    for key in keys:
+        value = _select(node, key)
+        if value is not None:
+            return value
+    return None
+
+
+def run_fields(run_dir: Path) -> dict[str, object]:
+    """:data:`RUN_FIELDS` of one run, from its saved config."""
+    cfg = OmegaConf.to_container(OmegaConf.load(run_dir / "config.yaml"), resolve=False)
+    fields = {column: _first(cfg, keys) for column, keys in RUN_FIELDS.items()}
+    if _select(cfg, "method.ttt") is None:  # no test-time training: its settings do not apply
+        fields.update(ttt_lr=None, ttt_every_k=None, ttt_optimizer=None)
+    return fields
+
+
+def read_csv(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def _number(text: object) -> object:
+    """A CSV cell as int or float where it is one, else unchanged (``''`` stays empty)."""
+    if not isinstance(text, str) or text == "":
+        return text
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def _path_conditions(relative: Path) -> dict[str, str]:
+    """``key=value`` pairs in folder and file names (``adapt=episodic,task.distractor=size/episodes.csv``)."""
+    pairs: dict[str, str] = {}
+    for part in relative.with_suffix("").parts:
+        for item in part.split(","):
+            key, sep, value = item.partition("=")
+            if sep:
+                pairs[key] = value
+    return pairs
+
+
+def _summaries(path: Path) -> list[dict]:
+    if path.suffix == ".csv":
+        return [{key: _number(value) for key, value in row.items()} for row in read_csv(path)]
+    loaded = json.loads(path.read_text()) if path.suffix == ".json" else OmegaConf.to_container(OmegaConf.load(path))
+    loaded = loaded if isinstance(loaded, list) else [loaded]
+    if not all(isinstance(item, dict) for item in loaded):
+        raise ValueError(f"{path}: expected a mapping or a list of mappings of evaluation results")
+    return loaded
+
+
+def summarise_episodes(path: Path) -> dict[str, object] | None:
+    """Success rate, mean return and length of a per-episode CSV (columns ``success``, ``return``, ``length``);
+    ``None`` for a CSV that is not one (no ``success`` column, or no rows)."""
+    rows = read_csv(path)
+    if not rows or "success" not in rows[0]:
+        return None
+    summary: dict[str, object] = {"episodes": len(rows)}
+    for column, measure in EPISODE_MEASURES.items():
+        if column in rows[0]:
+            summary[measure] = sum(float(row[column]) for row in rows) / len(rows)
+    return summary
+
+
+def _flat(mapping: dict, prefix: str = "") -> dict[str, object]:
+    flat: dict[str, object] = {}
+    for key, value in mapping.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            flat.update(_flat(value, f"{name}."))
+        elif not isinstance(value, list):
+            flat[name] = value
+    return flat
+
+
+def evaluations(run_dir: Path) -> list[dict[str, object]]:
+    """One record per evaluation under ``run_dir/eval`` (see the module docstring for what is read)."""
+    root = run_dir / "eval"
+    if not root.is_dir():
+        return []
+    summaries = sorted(
+        path for pattern in ("summary*.json", "summary*.yaml", "summary*.csv") for path in root.rglob(pattern)
+    )
+    if summaries:
+        found = [(path, record) for path in summaries for record in _summaries(path)]
+    else:
+        episodes = ((path, summarise_episodes(path)) for path in sorted(root.rglob("*.csv")))
+        found = [(path, summary) for path, summary in episodes if summary is not None]
+    records = []
+    for path, summary in found:
+        beside = path.parent / "config.yaml"
+        config = OmegaConf.to_container(OmegaConf.load(beside), resolve=False) if beside.is_file() else {}
+        conditions = _path_conditions(path.relative_to(root))
+        record = {"eval": str(path.relative_to(root))}
+        for column, keys in EVAL_FIELDS.items():
+            value = _first(summary, keys)
+            if value is None:
+                value = _first(config, keys)
+            if value is None:
+                value = next((conditions[key] for key in keys if key in conditions), None)
+            record[column] = value
+        aliases = {key for keys in EVAL_FIELDS.values() for key in keys}
+        record.update({key: value for key, value in _flat(summary).items() if key not in aliases})
+        records.append(record)
+    return records
+
+
+def tidy_rows(sweep: str | Path) -> Iterator[dict[str, object]]:
+    """The rows of the tidy table, run by run: training iterations first, then evaluations."""
+    sweep = Path(sweep)
+    for run_dir in find_runs(sweep):
+        identity = {"run": str(run_dir.relative_to(sweep)) or ".", **run_fields(run_dir)}
+        for row in read_csv(run_dir / "metrics.csv"):
+            yield {**identity, "kind": "train", **{key: _number(value) for key, value in row.items()}}
+        for record in evaluations(run_dir):
+            yield {**identity, "kind": "eval", **record}
+
+
+def _cell(value: object) -> object:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return ""
+    return value
+
+
+def collect(sweep: str | Path, out: str | Path | None = None) -> Path:
+    """Write the tidy CSV of ``sweep`` (default ``SWEEP/results.csv``) and return its path."""
+    rows = list(tidy_rows(sweep))
+    if not rows:
+        raise FileNotFoundError(f"no run folders (config.yaml + metrics.csv) below {sweep}")
+    columns = list(dict.fromkeys(key for row in rows for key in row))
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=columns)
+    writer.writeheader()
+    writer.writerows({key: _cell(value) for key, value in row.items()} for row in rows)
+    return atomic_write_bytes(Path(out) if out else Path(sweep) / TIDY_FILE, text.getvalue().encode())

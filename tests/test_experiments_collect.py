@@ -1,0 +1,104 @@
+"""The tidy table of a sweep: training rows from metrics.csv, evaluation rows from whatever RUN/eval/ holds."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+from omegaconf import OmegaConf
+
+from ttt_mc.collect import main as collect_main
+from ttt_mc.experiments.collect import collect, find_runs
+
+
+def make_run(root, method: str, seed: int, success: list[float], ttt_lr: float | None = 1e-3):
+    root.mkdir(parents=True)
+    ttt = None if ttt_lr is None else {"lr": ttt_lr, "every_k": 20, "optimizer": "sgd"}
+    config = {
+        "seed": seed,
+        "task": {"name": "franka_reach", "iterations": 500, "lr_pixels": 1e-3, "lr_state": 1e-3, "distractor": None},
+        "method": {"name": method, "ttt": ttt},
+        "scale": {"name": "cpu", "iterations": len(success), "num_envs": 2, "horizon": 4, "image_size": 32},
+        "encoder": {"name": "vit_tiny"},
+    }
+    OmegaConf.save(OmegaConf.create(config), root / "config.yaml")
+    with open(root / "metrics.csv", "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["iteration", "frames", "success_rate", "episode_return"])
+        for i, rate in enumerate(success):
+            writer.writerow([i + 1, 8 * (i + 1), rate, "nan"])
+    return root
+
+
+def write_episodes(path, successes: list[int]):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["episode", "env", "success", "return", "length"])
+        writer.writerows([i, 0, ok, 2.0 * ok, 10] for i, ok in enumerate(successes))
+
+
+def read(path) -> list[dict]:
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+@pytest.fixture
+def sweep(tmp_path):
+    ttt = make_run(tmp_path / "method=ttt,seed=0", "ttt", 0, [0.0, 0.5])
+    mvp = make_run(tmp_path / "method=mvp,seed=1", "mvp", 1, [0.0, 0.25, 0.75], ttt_lr=None)
+    # an evaluation summary naming its condition, and a folder of per-episode CSVs only
+    (ttt / "eval").mkdir()
+    summary = [
+        {"task": {"name": "franka_reach", "distractor": "size"}, "adapt": "off", "success_rate": 0.4},
+        {"task": {"name": "franka_reach", "distractor": "size"}, "adapt": "episodic", "success_rate": 0.6},
+    ]
+    (ttt / "eval" / "summary.json").write_text(json.dumps(summary))
+    write_episodes(mvp / "eval" / "adapt=off,task.object=mug" / "episodes.csv", [1, 0, 0, 1])
+    (mvp / ".hydra").mkdir()
+    (mvp / "eval" / "notes.csv").write_text("a,b\n1,2\n")  # not per-episode: ignored
+    return tmp_path
+
+
+def test_find_runs_skips_evaluation_and_hydra_folders(sweep):
+    assert [run.name for run in find_runs(sweep)] == ["method=mvp,seed=1", "method=ttt,seed=0"]
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        find_runs(sweep / "nowhere")
+
+
+def test_collect_writes_one_row_per_iteration_and_per_evaluation(sweep):
+    rows = read(collect(sweep))
+    train = [row for row in rows if row["kind"] == "train"]
+    assert [(row["method"], row["seed"], row["iteration"]) for row in train] == [
+        ("mvp", "1", "1"),
+        ("mvp", "1", "2"),
+        ("mvp", "1", "3"),
+        ("ttt", "0", "1"),
+        ("ttt", "0", "2"),
+    ]
+    assert {row["ttt_lr"] for row in train} == {"", "0.001"}  # mvp has no TTT learning rate
+    assert all(row["episode_return"] == "" for row in train)  # NaN becomes an empty cell
+    conditions = ("method", "eval_distractor", "eval_object", "adapt")
+    evals = {tuple(row[key] for key in conditions): row for row in rows if row["kind"] == "eval"}
+    assert evals[("ttt", "size", "", "episodic")]["success_rate"] == "0.6"
+    assert evals[("ttt", "size", "", "off")]["eval_task"] == "franka_reach"
+    from_episodes = evals[("mvp", "", "mug", "off")]
+    assert (from_episodes["success_rate"], from_episodes["episodes"], from_episodes["mean_return"]) == (
+        "0.5",
+        "4",
+        "1.0",
+    )
+    assert len(evals) == len(rows) - len(train) == 3
+
+
+def test_cli_writes_where_asked(sweep, tmp_path, capsys):
+    out = tmp_path / "tidy.csv"
+    collect_main([str(sweep), "--out", str(out)])
+    assert str(out) in capsys.readouterr().out
+    assert len(read(out)) == 8
+
+
+def test_an_empty_folder_says_so(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no run folders"):
+        collect(tmp_path)
