@@ -12,12 +12,22 @@ from ttt_mc.collect import main as collect_main
 from ttt_mc.experiments.collect import collect, find_runs
 
 
-def make_run(root, method: str, seed: int, success: list[float], ttt_lr: float | None = 1e-3):
+def make_run(
+    root,
+    method: str,
+    seed: int,
+    success: list[float],
+    ttt_lr: float | None = 1e-3,
+    task: str = "franka_reach",
+    frames_per_iteration: int = 8,
+    seconds_per_iteration: float = 1.0,
+):
+    """A run folder as training writes it: config.yaml and metrics.csv (frames, wall time, success rate)."""
     root.mkdir(parents=True)
     ttt = None if ttt_lr is None else {"lr": ttt_lr, "every_k": 20, "optimizer": "sgd"}
     config = {
         "seed": seed,
-        "task": {"name": "franka_reach", "iterations": 500, "lr_pixels": 1e-3, "lr_state": 1e-3, "distractor": None},
+        "task": {"name": task, "iterations": 500, "lr_pixels": 1e-3, "lr_state": 1e-3, "distractor": None},
         "method": {"name": method, "ttt": ttt},
         "scale": {"name": "cpu", "iterations": len(success), "num_envs": 2, "horizon": 4, "image_size": 32},
         "encoder": {"name": "vit_tiny"},
@@ -25,9 +35,9 @@ def make_run(root, method: str, seed: int, success: list[float], ttt_lr: float |
     OmegaConf.save(OmegaConf.create(config), root / "config.yaml")
     with open(root / "metrics.csv", "w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["iteration", "frames", "success_rate", "episode_return"])
+        writer.writerow(["iteration", "frames", "wall_time_s", "success_rate", "episode_return"])
         for i, rate in enumerate(success):
-            writer.writerow([i + 1, 8 * (i + 1), rate, "nan"])
+            writer.writerow([i + 1, frames_per_iteration * (i + 1), seconds_per_iteration * (i + 1), rate, "nan"])
     return root
 
 

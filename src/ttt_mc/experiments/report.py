@@ -1,0 +1,418 @@
+"""The results report of a sweep: markdown with figures, every number an IQM across seeds with a 95 % interval.
+
+Sections (each skipped, with a line saying why, when the sweep has no data for it):
+
+- Fig. 3: success rate against environment steps, one panel per task (and training-time scene variant),
+  methods overlaid; the line is the interquartile mean across seeds, the band its stratified-bootstrap
+  interval. The table beside it gives the final success rate of each method.
+- Fig. 4 / Fig. 5: success under each distractor / each object, from the evaluations under ``RUN/eval/``,
+  with and without deployment-time TTT (``adapt``).
+- Table 1: wall-clock time of each method at equal environment steps (the most steps every run reached).
+- Section 4.1: final success of TTT at each TTT learning rate.
+"""
+
+from __future__ import annotations
+
+import io
+from collections import defaultdict
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ttt_mc._io import atomic_write_bytes
+from ttt_mc.experiments.collect import tidy_rows
+from ttt_mc.experiments.stats import iqm, stratified_bootstrap_ci
+
+METHOD_ORDER = ("oracle", "mvp", "ttt")
+COLORS = {"oracle": "tab:gray", "mvp": "tab:blue", "ttt": "tab:red"}
+LR_COLORS = ("tab:red", "tab:orange", "tab:purple", "tab:brown", "tab:pink")
+
+
+@dataclass
+class Run:
+    """One training run's identity and curves (from the tidy rows)."""
+
+    name: str
+    task: str
+    method: str
+    seed: object
+    ttt_lr: float | None
+    distractor: str | None
+    object: str | None
+    frames: np.ndarray
+    success: np.ndarray
+    wall_time: np.ndarray
+
+    @property
+    def setting(self) -> str:
+        """The panel a run belongs to: its task and any training-time scene variant."""
+        variants = [f"{key}={value}" for key, value in (("distractor", self.distractor), ("object", self.object))]
+        shown = [variant for variant, value in zip(variants, (self.distractor, self.object), strict=True) if value]
+        return f"{self.task} ({', '.join(shown)})" if shown else self.task
+
+
+@dataclass
+class Estimate:
+    """An IQM across runs with its interval and the number of runs."""
+
+    value: float
+    low: float
+    high: float
+    n: int
+
+    def percent(self) -> str:
+        return f"{100 * self.value:.1f} [{100 * self.low:.1f}, {100 * self.high:.1f}]"
+
+    def plain(self, digits: int = 1) -> str:
+        return f"{self.value:.{digits}f} [{self.low:.{digits}f}, {self.high:.{digits}f}]"
+
+
+def estimate(scores: Iterable[float], strata: list[object] | None = None, reps: int = 2000, seed: int = 0) -> Estimate:
+    values = np.asarray(list(scores), dtype=float)
+    low, high = stratified_bootstrap_ci(values, strata, reps=reps, seed=seed)
+    return Estimate(float(iqm(values)), float(low), float(high), len(values))
+
+
+def _float(value: object) -> float:
+    return float("nan") if value in ("", None) else float(value)
+
+
+def _optional(value: object) -> object:
+    return None if value in ("", None) else value
+
+
+def load_runs(rows: list[dict]) -> list[Run]:
+    by_run: dict[str, list[dict]] = defaultdict(list)
+    for row in rows:
+        if row["kind"] == "train":
+            by_run[row["run"]].append(row)
+    runs = []
+    for name, train in by_run.items():
+        first = train[0]
+        runs.append(
+            Run(
+                name=name,
+                task=str(first["task"]),
+                method=str(first["method"]),
+                seed=first["seed"],
+                ttt_lr=None if _optional(first.get("ttt_lr")) is None else float(first["ttt_lr"]),
+                distractor=_optional(first.get("distractor")),
+                object=_optional(first.get("object")),
+                frames=np.array([_float(row["frames"]) for row in train]),
+                success=np.array([_float(row["success_rate"]) for row in train]),
+                wall_time=np.array([_float(row.get("wall_time_s")) for row in train]),
+            )
+        )
+    return runs
+
+
+def method_labels(runs: list[Run]) -> dict[str, str]:
+    """Run name -> curve label: the method, with the TTT learning rate when a panel holds more than one."""
+    lrs: dict[str, set] = defaultdict(set)
+    for run in runs:
+        if run.ttt_lr is not None:
+            lrs[run.setting].add(run.ttt_lr)
+    return {
+        run.name: f"{run.method} (lr {run.ttt_lr:g})"
+        if run.ttt_lr is not None and len(lrs[run.setting]) > 1
+        else run.method
+        for run in runs
+    }
+
+
+def _order(label: str) -> tuple[int, str]:
+    method = label.split(" ")[0]
+    return (METHOD_ORDER.index(method) if method in METHOD_ORDER else len(METHOD_ORDER), label)
+
+
+def label_colors(labels: Iterable[str]) -> dict[str, str]:
+    """One colour per curve label, the same in every figure: fixed per method, one per TTT learning rate."""
+    colors, spare = {}, iter(LR_COLORS)
+    for index, label in enumerate(sorted(set(labels), key=_order)):
+        method = label.split(" ")[0]
+        colors[label] = next(spare, f"C{index % 10}") if "(lr" in label else COLORS.get(method, f"C{index % 10}")
+    return colors
+
+
+def grouped(runs: list[Run], key: Callable[[Run], object]) -> dict[object, list[Run]]:
+    groups: dict[object, list[Run]] = defaultdict(list)
+    for run in runs:
+        groups[key(run)].append(run)
+    return dict(sorted(groups.items(), key=lambda item: str(item[0])))
+
+
+def steps_unit(largest: float) -> tuple[float, str]:
+    """Millions of steps for real runs; thousands for runs too short to show in millions."""
+    return (1e6, "M") if largest >= 1e5 else (1e3, "k")
+
+
+def format_steps(steps: float) -> str:
+    scale, unit = steps_unit(steps)
+    return f"{steps / scale:.3g} {unit}"
+
+
+def steps_axis(ax, largest: float) -> None:
+    """Environment steps on the x axis in millions (short runs: thousands), with at most 5 ticks, so that
+    labels never touch."""
+    from matplotlib.ticker import FuncFormatter, MaxNLocator
+
+    scale, unit = steps_unit(largest)
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=5))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / scale:g}"))
+    ax.set_xlabel(f"environment steps ({'millions' if unit == 'M' else 'thousands'})")
+
+
+def _figure(n_panels: int, width: float = 4.2, height: float = 3.3):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cols = min(4, n_panels)
+    rows = -(-n_panels // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(width * cols, height * rows), squeeze=False)
+    for ax in axes.flat[n_panels:]:
+        ax.set_visible(False)
+    return fig, list(axes.flat[:n_panels])
+
+
+def _save(fig, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110)
+    plt.close(fig)
+    atomic_write_bytes(path, buffer.getvalue())
+
+
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return lines + ["| " + " | ".join(row) + " |" for row in rows] + [""]
+
+
+class Report:
+    """Builds the markdown and its figures; each ``section_*`` appends its lines (or why it is absent)."""
+
+    def __init__(self, sweep: Path, out: Path, reps: int, seed: int) -> None:
+        self.sweep, self.out, self.reps, self.seed = sweep, out, reps, seed
+        self.images = out.parent / "images" / out.stem
+        rows = list(tidy_rows(sweep))
+        self.runs = load_runs(rows)
+        self.labels = method_labels(self.runs)
+        self.colors = label_colors(self.labels.values())
+        self.evals = [row for row in rows if row["kind"] == "eval"]
+        self.lines: list[str] = []
+
+    def estimate(self, scores: Iterable[float], strata: list[object] | None = None) -> Estimate:
+        return estimate(scores, strata, self.reps, self.seed)
+
+    def image(self, fig, name: str, caption: str) -> None:
+        path = self.images / name
+        _save(fig, path)
+        self.lines += [f"![{caption}]({path.relative_to(self.out.parent).as_posix()})", ""]
+
+    def section_learning_curves(self) -> None:
+        self.lines += ["## Success rate against environment steps (Fig. 3)", ""]
+        panels = grouped(self.runs, lambda run: run.setting)
+        fig, axes = _figure(len(panels))
+        rows = []
+        for ax, (setting, runs) in zip(axes, panels.items(), strict=True):
+            for label, members in sorted(
+                grouped(runs, lambda run: self.labels[run.name]).items(), key=lambda item: _order(item[0])
+            ):
+                shortest = min(members, key=lambda run: run.frames[-1])
+                grid = shortest.frames
+                curves = np.stack([np.interp(grid, run.frames, run.success) for run in members])
+                low, high = stratified_bootstrap_ci(curves, reps=self.reps, seed=self.seed)
+                color = self.colors[label]
+                ax.plot(grid, 100 * iqm(curves), color=color, label=f"{label} (n={len(members)})")
+                ax.fill_between(grid, 100 * low, 100 * high, color=color, alpha=0.2, linewidth=0)
+                final = self.estimate(curves[:, -1])
+                wall = self.estimate(np.interp(grid[-1], run.frames, run.wall_time) for run in members)
+                rows.append([setting, label, str(final.n), format_steps(grid[-1]), final.percent(), wall.plain(1)])
+            ax.set(title=setting, ylabel="success rate (%)", ylim=(-2, 102))
+            steps_axis(ax, max(run.frames[-1] for run in runs))
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8, loc="upper left")
+        self.image(fig, "fig3_success_vs_steps.png", "success rate against environment steps")
+        self.lines += [
+            "Lines: interquartile mean (IQM) across seeds; bands: 95 % stratified-bootstrap interval. "
+            "Success rate: the last 200 finished training episodes (the stochastic training policy).",
+            "",
+        ]
+        self.lines += _table(
+            ["task", "method", "seeds", "steps", "final success % (IQM [95 % CI])", "wall-clock s (IQM [CI])"], rows
+        )
+        self._aggregate()
+
+    def _aggregate(self) -> None:
+        """Final success pooled across tasks, the bootstrap stratified by task (rliable's aggregate)."""
+        settings = {run.setting for run in self.runs}
+        if len(settings) < 2:
+            return
+        rows = []
+        for label, members in sorted(grouped(self.runs, lambda run: self.labels[run.name]).items()):
+            final = self.estimate([run.success[-1] for run in members], [run.setting for run in members])
+            rows.append([label, str(len({run.setting for run in members})), str(final.n), final.percent()])
+        self.lines += ["Across tasks (bootstrap stratified by task):", ""]
+        self.lines += _table(["method", "tasks", "runs", "final success % (IQM [95 % CI])"], rows)
+
+    def section_wall_clock(self) -> None:
+        self.lines += ["## Wall-clock time per method at equal steps (Table 1)", ""]
+        rows = []
+        for setting, runs in grouped(self.runs, lambda run: run.setting).items():
+            steps = min(run.frames[-1] for run in runs)
+            by_label = grouped(runs, lambda run: self.labels[run.name])
+            times = {
+                label: self.estimate(np.interp(steps, run.frames, run.wall_time) for run in members)
+                for label, members in by_label.items()
+            }
+            reference = times.get("mvp")
+            for label in sorted(times, key=_order):
+                ratio = f"{times[label].value / reference.value:.2f}" if reference and reference.value > 0 else "—"
+                rows.append([setting, format_steps(steps), label, times[label].plain(1), ratio])
+        self.lines += _table(["task", "steps", "method", "wall-clock s (IQM [95 % CI])", "÷ mvp"], rows)
+        self.lines += [
+            "Each run's elapsed training time when it had taken that many steps (the most every run of the task "
+            "reached); timings depend on the machine and on what else ran on it.",
+            "",
+        ]
+
+    def section_lr_ablation(self) -> None:
+        self.lines += ["## TTT learning rate (section 4.1)", ""]
+        ttt_runs = [run for run in self.runs if run.ttt_lr is not None]
+        panels = {
+            setting: runs
+            for setting, runs in grouped(ttt_runs, lambda run: run.setting).items()
+            if len({run.ttt_lr for run in runs}) > 1
+        }
+        if not panels:
+            self.lines += ["Skipped: no task in this sweep has TTT runs at more than one `method.ttt.lr`.", ""]
+            return
+        fig, axes = _figure(len(panels), width=3.6)
+        rows = []
+        for ax, (setting, runs) in zip(axes, panels.items(), strict=True):
+            by_lr = grouped(runs, lambda run: run.ttt_lr)
+            lrs = sorted(by_lr, key=float)
+            estimates = [self.estimate(run.success[-1] for run in by_lr[lr]) for lr in lrs]
+            for lr, est in zip(lrs, estimates, strict=True):
+                rows.append([setting, f"{lr:g}", str(est.n), est.percent()])
+            values = np.array([[e.value, e.low, e.high] for e in estimates]) * 100
+            positions = np.arange(len(lrs))
+            yerr = [values[:, 0] - values[:, 1], values[:, 2] - values[:, 0]]
+            ax.bar(positions, values[:, 0], yerr=yerr, color=COLORS["ttt"], alpha=0.8, capsize=4)
+            ax.set_xticks(positions, [f"{lr:g}" for lr in lrs])
+            ax.set(title=setting, xlabel="method.ttt.lr", ylabel="final success rate (%)", ylim=(0, 102))
+            ax.grid(alpha=0.3, axis="y")
+        self.image(fig, "ttt_lr_ablation.png", "final success rate at each TTT learning rate")
+        self.lines += _table(["task", "TTT lr", "seeds", "final success % (IQM [95 % CI])"], rows)
+
+    def _eval_records(self) -> list[dict]:
+        """Evaluations with their condition filled in: a field the evaluation left empty is the run's own."""
+        runs = {run.name: run for run in self.runs}
+        records = []
+        for row in self.evals:
+            run = runs.get(row["run"])
+            if run is None or _optional(row.get("success_rate")) is None:
+                continue
+            records.append(
+                {
+                    "run": run.name,
+                    "label": self.labels[run.name],
+                    "task": _optional(row.get("eval_task")) or run.task,
+                    "distractor": _optional(row.get("eval_distractor")) or run.distractor,
+                    "object": _optional(row.get("eval_object")) or run.object,
+                    "adapt": _optional(row.get("adapt")) or "off",
+                    "success": float(row["success_rate"]),
+                }
+            )
+        return records
+
+    def section_shift(self, field: str, title: str, figure: str) -> None:
+        """Bars of success under each value of ``field`` (distractor / object), methods x adapt modes."""
+        self.lines += [f"## {title}", ""]
+        other = "object" if field == "distractor" else "distractor"
+        records = [r for r in self._eval_records() if not r[other]]
+        if not any(r[field] for r in records):
+            self.lines += [
+                f"Skipped: no evaluation with a `{field}` variant in this sweep (`python -m ttt_mc.evaluate` "
+                f"with `task.{field}=...` writes them into each run's `eval/`).",
+                "",
+            ]
+            return
+        tasks = sorted({r["task"] for r in records if r[field]})
+        fig, axes = _figure(len(tasks), width=5.0)
+        rows = []
+        for ax, task in zip(axes, tasks, strict=True):
+            mine = [r for r in records if r["task"] == task]
+            categories = sorted({r[field] or "none" for r in mine}, key=lambda c: (c != "none", c))
+            series = sorted({(r["label"], r["adapt"]) for r in mine}, key=lambda s: (_order(s[0]), s[1] != "off"))
+            width = 0.8 / len(series)
+            for index, (label, adapt) in enumerate(series):
+                heights, errors = [], [[], []]
+                for category in categories:
+                    per_run: dict[str, list[float]] = defaultdict(list)
+                    for r in mine:
+                        if (r["label"], r["adapt"], r[field] or "none") == (label, adapt, category):
+                            per_run[r["run"]].append(r["success"])
+                    if not per_run:
+                        heights.append(np.nan)
+                        errors[0].append(0.0)
+                        errors[1].append(0.0)
+                        continue
+                    est = self.estimate(np.mean(values) for values in per_run.values())
+                    rows.append([task, category, label, adapt, str(est.n), est.percent()])
+                    heights.append(100 * est.value)
+                    errors[0].append(100 * (est.value - est.low))
+                    errors[1].append(100 * (est.high - est.value))
+                positions = np.arange(len(categories)) - 0.4 + width * (index + 0.5)
+                ax.bar(
+                    positions,
+                    heights,
+                    width,
+                    yerr=errors,
+                    capsize=3,
+                    color=self.colors[label],
+                    hatch="//" if adapt != "off" else None,
+                    edgecolor="white",
+                    label=f"{label}, adapt={adapt}",
+                )
+            ax.set_xticks(np.arange(len(categories)), categories)
+            ax.set(title=task, xlabel=field, ylabel="success rate (%)", ylim=(0, 102))
+            ax.grid(alpha=0.3, axis="y")
+            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2)
+        self.image(fig, figure, title)
+        self.lines += [
+            "Bars: IQM across seeds of each policy's evaluation success rate (deterministic policy), with 95 % "
+            "stratified-bootstrap intervals; hatched bars adapt the encoder at deployment (`adapt`).",
+            "",
+        ]
+        self.lines += _table(["task", field, "method", "adapt", "seeds", "success % (IQM [95 % CI])"], rows)
+
+    def write(self) -> Path:
+        seeds = len({run.seed for run in self.runs})
+        self.lines = [
+            "# Results",
+            "",
+            f"Generated by `python -m ttt_mc.report {self.sweep}` from {len(self.runs)} runs "
+            f"({seeds} seeds) and {len(self.evals)} evaluations. Every figure is the interquartile mean across "
+            f"seeds with a 95 % stratified-bootstrap interval ({self.reps} resamples).",
+            "",
+        ]
+        self.section_learning_curves()
+        self.section_shift("distractor", "Success under each distractor (Fig. 4)", "fig4_distractors.png")
+        self.section_shift("object", "Success with each object (Fig. 5)", "fig5_objects.png")
+        self.section_wall_clock()
+        self.section_lr_ablation()
+        return atomic_write_bytes(self.out, "\n".join(self.lines).encode())
+
+
+def write_report(sweep: str | Path, out: str | Path = "docs/results.md", reps: int = 2000, seed: int = 0) -> Path:
+    """Write the markdown report of ``sweep`` to ``out`` (figures under ``OUT_DIR/images/OUT_STEM/``)."""
+    report = Report(Path(sweep), Path(out), reps, seed)
+    if not report.runs:
+        raise FileNotFoundError(f"no run folders (config.yaml + metrics.csv) below {sweep}")
+    return report.write()

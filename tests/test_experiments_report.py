@@ -1,0 +1,89 @@
+"""The results report: numbers in the markdown are the IQM/bootstrap of the runs, figures appear or are skipped."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import pytest
+from test_experiments_collect import make_run
+
+from ttt_mc.experiments.report import format_steps, write_report
+from ttt_mc.report import main as report_main
+
+FRAMES = 32_768  # per iteration: a CPU-preset batch x 32
+
+
+def grid(root, ttt_lrs=(1e-3,), evaluate: bool = False):
+    """mvp and ttt on franka_reach, 3 seeds, 20 iterations; mvp seed s ends at 0.1 s, ttt at 0.2 s (+ lr)."""
+    for seed in range(3):
+        mvp = make_run(
+            root / f"method=mvp,seed={seed}",
+            "mvp",
+            seed,
+            [0.1 * seed * i / 19 for i in range(20)],
+            ttt_lr=None,
+            frames_per_iteration=FRAMES,
+            seconds_per_iteration=2.0,
+        )
+        for lr in ttt_lrs:
+            ttt = make_run(
+                root / f"method=ttt,method.ttt.lr={lr},seed={seed}",
+                "ttt",
+                seed,
+                [(0.2 * seed + lr * 100) * i / 19 for i in range(20)],
+                ttt_lr=lr,
+                frames_per_iteration=FRAMES,
+                seconds_per_iteration=3.0,
+            )
+        if evaluate:
+            for run, base in ((mvp, 0.3), (ttt, 0.5)):
+                summary = [
+                    {"distractor": name, "adapt": adapt, "success_rate": base + bonus + 0.01 * seed}
+                    for name in ("color", "size")
+                    for adapt, bonus in (("off", 0.0), ("episodic", 0.1))
+                ]
+                summary.append({"adapt": "off", "success_rate": base + 0.2})  # the unshifted task
+                (run / "eval").mkdir()
+                (run / "eval" / "summary.json").write_text(json.dumps(summary))
+    return root
+
+
+def test_report_gives_the_iqm_and_interval_of_the_final_success(tmp_path):
+    out = write_report(grid(tmp_path / "sweep"), tmp_path / "docs" / "results.md", reps=4000)
+    text = out.read_text()
+    # 3 seeds: the IQM is the mean; mvp ends at 0, 0.1, 0.2 -> 10 %; ttt (lr 1e-3) at 0.1, 0.3, 0.5 -> 30 %
+    assert re.search(r"\| franka_reach \| mvp \| 3 \| 0\.655 M \| 10\.0 \[0\.0, 20\.0\]", text)
+    assert re.search(r"\| franka_reach \| ttt \| 3 \| 0\.655 M \| 30\.0 \[10\.0, 50\.0\]", text)
+    # equal steps: 20 iterations at 2 s (mvp) and 3 s (ttt) -> ratio 1.5
+    assert re.search(r"\| franka_reach \| 0\.655 M \| ttt \| 60\.0 \[60\.0, 60\.0\] \| 1\.50 \|", text)
+    assert (tmp_path / "docs" / "images" / "results" / "fig3_success_vs_steps.png").stat().st_size > 10_000
+    for absent in ("`distractor` variant", "`object` variant", "more than one `method.ttt.lr`"):
+        assert absent in text  # each missing section says why it is missing
+    assert not (tmp_path / "docs" / "images" / "results" / "fig4_distractors.png").exists()
+
+
+def test_report_draws_the_lr_ablation_and_the_distractor_bars(tmp_path):
+    sweep = grid(tmp_path / "sweep", ttt_lrs=(5e-4, 1e-3, 5e-3), evaluate=True)
+    report_main([str(sweep), "--out", str(tmp_path / "results.md"), "--reps", "4000"])
+    text = (tmp_path / "results.md").read_text()
+    images = tmp_path / "images" / "results"
+    assert {"fig3_success_vs_steps.png", "fig4_distractors.png", "ttt_lr_ablation.png"} <= {
+        path.name for path in images.iterdir()
+    }
+    assert "ttt (lr 0.005)" in text and "`object` variant" in text
+    assert re.search(r"\| franka_reach \| 0\.005 \| 3 \| 70\.0 \[50\.0, 90\.0\] \|", text)  # 0.5 + 0.2 s
+    # distractor bars: mvp, adapt=episodic on size: 0.3 + 0.1 + 0.01 s -> 41 %
+    assert re.search(r"\| franka_reach \| size \| mvp \| episodic \| 3 \| 41\.0 \[40\.0, 42\.0\] \|", text)
+    assert re.search(r"\| franka_reach \| none \| mvp \| off \| 3 \| 50\.0 \[50\.0, 50\.0\]", text)  # unshifted
+
+
+def test_steps_read_in_millions():
+    assert format_steps(4_096_000) == "4.1 M"
+    assert format_steps(655_360) == "0.655 M"
+    assert format_steps(16) == "0.016 k"
+
+
+def test_nothing_to_report_says_so(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no run folders"):
+        write_report(tmp_path, tmp_path / "results.md")
