@@ -1,0 +1,70 @@
+"""The shipped grids: each experiment config expands to the runs it promises, each in a folder of its own."""
+
+from __future__ import annotations
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from hydra.core.override_parser.overrides_parser import OverridesParser
+
+from ttt_mc._paths import config_dir
+from ttt_mc.experiments.runner import register_resolvers, run_folder_name
+
+
+def expand(experiment: str, *overrides: str) -> tuple[object, list[list[str]]]:
+    """The composed config of ``+experiment=NAME`` and the override list of every job its sweep launches."""
+    register_resolvers()
+    with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
+        cfg = compose("config", [f"+experiment={experiment}", *overrides], return_hydra_config=True)
+    params = [f"{key}={value}" for key, value in cfg.hydra.sweeper.params.items()]
+    parsed = OverridesParser.create().parse_overrides(params + list(overrides))
+    (jobs,) = BasicSweeper.split_arguments(parsed, max_batch_size=None)
+    return cfg, jobs
+
+
+@pytest.mark.parametrize(
+    ("experiment", "runs", "scale", "swept"),
+    [
+        ("paper_fig3", 8 * 3 * 3, "paper", {"task", "method", "seed"}),
+        ("paper_fig4", 4 * 3 * 2 * 3, "paper", {"task", "task.distractor", "method", "seed"}),
+        ("paper_fig5", 4 * 4 * 2 * 3, "paper", {"task", "task.object", "method", "seed"}),
+        ("paper_ttt_lr", 4 * 3 * 3, "paper", {"task", "method", "method.ttt.lr", "seed"}),
+        ("cpu_reach", 2 * 3, "cpu", {"task", "method", "seed"}),
+    ],
+)
+def test_experiment_expands_to_its_grid(experiment, runs, scale, swept):
+    cfg, jobs = expand(experiment)
+    assert cfg.scale.name == scale
+    assert cfg.hydra.sweep.dir == f"runs/{experiment}"
+    assert len(jobs) == runs
+    assert {override.split("=")[0] for job in jobs for override in job} == swept
+    folders = {run_folder_name(",".join(sorted(job))) for job in jobs}
+    assert len(folders) == runs  # no two runs share a folder
+
+
+def test_cpu_reach_scale_field_and_command_line_overrides():
+    cfg, jobs = expand("cpu_reach", "scale.iterations=300", "seed=7")
+    assert cfg.scale.iterations == 300
+    assert {override for job in jobs for override in job if override.startswith("seed")} == {"seed=7"}
+    assert len(jobs) == 2
+
+
+def launcher(*overrides: str):
+    register_resolvers()
+    with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
+        return compose("config", list(overrides), return_hydra_config=True).hydra.launcher
+
+
+def test_local_launcher_runs_as_many_as_the_cores_hold(monkeypatch):
+    from ttt_mc.experiments import runner
+
+    monkeypatch.setattr(runner, "available_cores", lambda: 8)
+    local = launcher("scale.threads=1", "scale.num_workers=2")
+    assert "joblib" in local._target_ and local.n_jobs == 2  # 8 cores / (1 thread + 2 render workers)
+
+
+def test_slurm_launcher_config_composes():
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    slurm = launcher("hydra/launcher=slurm")
+    assert "submitit" in slurm._target_ and slurm.gpus_per_node == 1
+    assert slurm.submitit_folder.startswith("runs/multirun/")
