@@ -81,7 +81,8 @@ def test_report_draws_the_lr_ablation_and_the_distractor_bars(tmp_path):
 def test_steps_read_in_millions():
     assert format_steps(4_096_000) == "4.1 M"
     assert format_steps(655_360) == "0.655 M"
-    assert format_steps(16) == "0.016 k"
+    assert format_steps(16_384) == "16.4 k"
+    assert format_steps(16) == "16"
 
 
 def test_nothing_to_report_says_so(tmp_path):

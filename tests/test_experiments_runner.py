@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import os
 import signal
 import subprocess
@@ -14,6 +13,8 @@ import torch
 from omegaconf import OmegaConf
 
 from ttt_mc.experiments import runner
+from ttt_mc.experiments.collect import collect, read_csv
+from ttt_mc.experiments.report import write_report
 from ttt_mc.training.run_dir import RunDir
 
 GRID = [
@@ -94,8 +95,7 @@ def finish(process: subprocess.Popen) -> str:
 
 
 def metrics(run_dir) -> list[dict]:
-    with open(run_dir / "metrics.csv") as handle:
-        return list(csv.DictReader(handle))
+    return read_csv(run_dir / "metrics.csv")
 
 
 @pytest.mark.slow
@@ -111,6 +111,11 @@ def test_grid_runs_in_parallel_then_skips_when_run_again(tmp_path):
     again = finish(run_grid(*grid, cwd=tmp_path))
     assert again.count("skipped: complete (2/2 iterations)") == 2
     assert [run.joinpath("checkpoint.pt").stat().st_mtime_ns for run in runs] == stamps
+
+    # what the grid wrote is what collect and the report read
+    assert len(read_csv(collect(sweep))) == 2 * 2
+    report = write_report(sweep, tmp_path / "docs" / "results.md", reps=200).read_text()
+    assert "| franka_reach | oracle | 2 | 16 |" in report
 
 
 @pytest.mark.slow

@@ -144,13 +144,15 @@ def grouped(runs: list[Run], key: Callable[[Run], object]) -> dict[object, list[
 
 
 def steps_unit(largest: float) -> tuple[float, str]:
-    """Millions of steps for real runs; thousands for runs too short to show in millions."""
-    return (1e6, "M") if largest >= 1e5 else (1e3, "k")
+    """Millions of steps for real runs; thousands, or plain steps, for runs too short to show in millions."""
+    if largest >= 1e5:
+        return 1e6, "millions"
+    return (1e3, "thousands") if largest >= 1e3 else (1.0, "")
 
 
 def format_steps(steps: float) -> str:
     scale, unit = steps_unit(steps)
-    return f"{steps / scale:.3g} {unit}"
+    return f"{steps / scale:.3g}" + {"millions": " M", "thousands": " k", "": ""}[unit]
 
 
 def steps_axis(ax, largest: float) -> None:
@@ -159,9 +161,9 @@ def steps_axis(ax, largest: float) -> None:
     from matplotlib.ticker import FuncFormatter, MaxNLocator
 
     scale, unit = steps_unit(largest)
-    ax.xaxis.set_major_locator(MaxNLocator(nbins=5))
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=5, integer=scale == 1.0))
     ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / scale:g}"))
-    ax.set_xlabel(f"environment steps ({'millions' if unit == 'M' else 'thousands'})")
+    ax.set_xlabel(f"environment steps ({unit})" if unit else "environment steps")
 
 
 def _figure(n_panels: int, width: float = 4.2, height: float = 3.3):
@@ -343,54 +345,54 @@ class Report:
                 "",
             ]
             return
+        # (task, value of field or "none", label, adapt) -> run -> its success rates under that condition
+        cells: dict[tuple, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
+        for r in records:
+            cells[(r["task"], r[field] or "none", r["label"], r["adapt"])][r["run"]].append(r["success"])
+        estimates = {
+            key: self.estimate(np.mean(values) for values in per_run.values()) for key, per_run in cells.items()
+        }
         tasks = sorted({r["task"] for r in records if r[field]})
         fig, axes = _figure(len(tasks), width=5.0)
         rows = []
         for ax, task in zip(axes, tasks, strict=True):
-            mine = [r for r in records if r["task"] == task]
-            categories = sorted({r[field] or "none" for r in mine}, key=lambda c: (c != "none", c))
-            series = sorted({(r["label"], r["adapt"]) for r in mine}, key=lambda s: (_order(s[0]), s[1] != "off"))
-            width = 0.8 / len(series)
-            for index, (label, adapt) in enumerate(series):
-                heights, errors = [], [[], []]
-                for category in categories:
-                    per_run: dict[str, list[float]] = defaultdict(list)
-                    for r in mine:
-                        if (r["label"], r["adapt"], r[field] or "none") == (label, adapt, category):
-                            per_run[r["run"]].append(r["success"])
-                    if not per_run:
-                        heights.append(np.nan)
-                        errors[0].append(0.0)
-                        errors[1].append(0.0)
-                        continue
-                    est = self.estimate(np.mean(values) for values in per_run.values())
-                    rows.append([task, category, label, adapt, str(est.n), est.percent()])
-                    heights.append(100 * est.value)
-                    errors[0].append(100 * (est.value - est.low))
-                    errors[1].append(100 * (est.high - est.value))
-                positions = np.arange(len(categories)) - 0.4 + width * (index + 0.5)
-                ax.bar(
-                    positions,
-                    heights,
-                    width,
-                    yerr=errors,
-                    capsize=3,
-                    color=self.colors[label],
-                    hatch="//" if adapt != "off" else None,
-                    edgecolor="white",
-                    label=f"{label}, adapt={adapt}",
-                )
-            ax.set_xticks(np.arange(len(categories)), categories)
-            ax.set(title=task, xlabel=field, ylabel="success rate (%)", ylim=(0, 102))
-            ax.grid(alpha=0.3, axis="y")
-            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2)
+            mine = {key[1:]: est for key, est in estimates.items() if key[0] == task}
+            categories = sorted({value for value, _, _ in mine}, key=lambda c: (c != "none", c))
+            series = sorted({(label, adapt) for _, label, adapt in mine}, key=lambda s: (_order(s[0]), s[1] != "off"))
+            self._bars(ax, categories, series, mine)
+            ax.set(title=task, xlabel=field)
+            rows += [[task, *key, str(est.n), est.percent()] for key, est in sorted(mine.items())]
         self.image(fig, figure, title)
         self.lines += [
-            "Bars: IQM across seeds of each policy's evaluation success rate (deterministic policy), with 95 % "
-            "stratified-bootstrap intervals; hatched bars adapt the encoder at deployment (`adapt`).",
+            "Bars: IQM across seeds of each policy's evaluation success rate, with 95 % stratified-bootstrap "
+            "intervals; hatched bars adapt the encoder at deployment (`adapt`).",
             "",
         ]
         self.lines += _table(["task", field, "method", "adapt", "seeds", "success % (IQM [95 % CI])"], rows)
+
+    def _bars(self, ax, categories: list[str], series: list[tuple[str, str]], estimates: dict[tuple, Estimate]):
+        """Grouped bars: one group per category, one bar per (label, adapt) series, 95 % intervals as errors."""
+        width = 0.8 / len(series)
+        for index, (label, adapt) in enumerate(series):
+            found = [estimates.get((category, label, adapt)) for category in categories]
+            heights = [np.nan if est is None else 100 * est.value for est in found]
+            below = [0.0 if est is None else 100 * (est.value - est.low) for est in found]
+            above = [0.0 if est is None else 100 * (est.high - est.value) for est in found]
+            ax.bar(
+                np.arange(len(categories)) - 0.4 + width * (index + 0.5),
+                heights,
+                width,
+                yerr=[below, above],
+                capsize=3,
+                color=self.colors[label],
+                hatch="//" if adapt != "off" else None,
+                edgecolor="white",
+                label=f"{label}, adapt={adapt}",
+            )
+        ax.set_xticks(np.arange(len(categories)), categories)
+        ax.set(ylabel="success rate (%)", ylim=(0, 102))
+        ax.grid(alpha=0.3, axis="y")
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2)
 
     def write(self) -> Path:
         seeds = len({run.seed for run in self.runs})

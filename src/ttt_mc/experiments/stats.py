@@ -1,6 +1,8 @@
 """Aggregate metrics across seeds as rliable reports them: interquartile mean and stratified-bootstrap intervals.
 
-rliable itself is not a dependency (it pulls arch, statsmodels, pandas and seaborn for these few lines).
+rliable itself is not a dependency: it pulls arch, statsmodels, pandas and seaborn for these few lines, and
+rliable 1.2 only works with arch < 8 and pandas < 3. Compared with it once on 5 runs x 4 tasks: the same IQM,
+and 95 % intervals within bootstrap noise of each other (20,000 resamples each).
 Conventions follow it: the IQM is scipy's ``trim_mean(x, 0.25)`` (``floor(n / 4)`` scores cut from each
 end, so with 3 seeds it is the plain mean), and the interval is the percentile interval of the statistic over
 bootstrap resamples drawn within each stratum (task) separately, so every resample keeps each task's number
