@@ -21,6 +21,7 @@ def make_run(
     task: str = "franka_reach",
     frames_per_iteration: int = 8,
     seconds_per_iteration: float = 1.0,
+    eval_every: int | None = None,
 ):
     """A run folder as training writes it: config.yaml and metrics.csv (frames, wall time, success rate)."""
     root.mkdir(parents=True)
@@ -35,9 +36,13 @@ def make_run(
     OmegaConf.save(OmegaConf.create(config), root / "config.yaml")
     with open(root / "metrics.csv", "w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["iteration", "frames", "wall_time_s", "success_rate", "episode_return"])
+        writer.writerow(["iteration", "frames", "wall_time_s", "success_rate", "episode_return", "eval_success_rate"])
         for i, rate in enumerate(success):
-            writer.writerow([i + 1, frames_per_iteration * (i + 1), seconds_per_iteration * (i + 1), rate, "nan"])
+            evaluated = eval_every is not None and (i + 1) % eval_every == 0
+            seconds = seconds_per_iteration * (i + 1)
+            writer.writerow(
+                [i + 1, frames_per_iteration * (i + 1), seconds, rate, "nan", rate + 0.1 if evaluated else ""]
+            )
     return root
 
 
@@ -58,13 +63,23 @@ def read(path) -> list[dict]:
 def sweep(tmp_path):
     ttt = make_run(tmp_path / "method=ttt,seed=0", "ttt", 0, [0.0, 0.5])
     mvp = make_run(tmp_path / "method=mvp,seed=1", "mvp", 1, [0.0, 0.25, 0.75], ttt_lr=None)
-    # an evaluation summary naming its condition, and a folder of per-episode CSVs only
-    (ttt / "eval").mkdir()
-    summary = [
-        {"task": {"name": "franka_reach", "distractor": "size"}, "adapt": "off", "success_rate": 0.4},
-        {"task": {"name": "franka_reach", "distractor": "size"}, "adapt": "episodic", "success_rate": 0.6},
-    ]
-    (ttt / "eval" / "summary.json").write_text(json.dumps(summary))
+    # evaluations as python -m ttt_mc.evaluate writes them: <name>.json (summary) beside <name>.csv (episodes)
+    for adapt, rate in (("off", 0.4), ("episodic", 0.6)):
+        name = f"distractor-size_adapt-{adapt}"
+        summary = {
+            "name": name,
+            "task": "franka_reach",
+            "method": "ttt",
+            "task_config": {"name": "franka_reach", "env": {"distractor": "size", "object": None}},
+            "seed": 1000,
+            "adapt": {"mode": adapt, "every": 10},
+            "episodes": 5,
+            "success_rate": rate,
+            "success_low": rate - 0.3,
+            "files": [f"{name}.csv"],
+        }
+        write_episodes(ttt / "eval" / f"{name}.csv", [1, 1, 1, 1, 1])  # covered by the summary: not read
+        (ttt / "eval" / f"{name}.json").write_text(json.dumps(summary))
     write_episodes(mvp / "eval" / "adapt=off,task.object=mug" / "episodes.csv", [1, 0, 0, 1])
     (mvp / ".hydra").mkdir()
     (mvp / "eval" / "notes.csv").write_text("a,b\n1,2\n")  # not per-episode: ignored
@@ -91,7 +106,9 @@ def test_collect_writes_one_row_per_iteration_and_per_evaluation(sweep):
     assert all(row["episode_return"] == "" for row in train)  # NaN becomes an empty cell
     conditions = ("method", "eval_distractor", "eval_object", "adapt")
     evals = {tuple(row[key] for key in conditions): row for row in rows if row["kind"] == "eval"}
-    assert evals[("ttt", "size", "", "episodic")]["success_rate"] == "0.6"
+    episodic = evals[("ttt", "size", "", "episodic")]
+    assert (episodic["success_rate"], episodic["success_low"], episodic["episodes"]) == ("0.6", "0.3", "5")
+    assert (episodic["seed"], episodic["eval_seed"], episodic["adapt.every"]) == ("0", "1000", "10")
     assert evals[("ttt", "size", "", "off")]["eval_task"] == "franka_reach"
     from_episodes = evals[("mvp", "", "mug", "off")]
     assert (from_episodes["success_rate"], from_episodes["episodes"], from_episodes["mean_return"]) == (

@@ -14,7 +14,7 @@ from ttt_mc.report import main as report_main
 FRAMES = 32_768  # per iteration: a CPU-preset batch x 32
 
 
-def grid(root, ttt_lrs=(1e-3,), evaluate: bool = False):
+def grid(root, ttt_lrs=(1e-3,), evaluate: bool = False, eval_every: int | None = None):
     """mvp and ttt on franka_reach, 3 seeds, 20 iterations; mvp seed s ends at 0.1 s, ttt at 0.2 s (+ lr)."""
     for seed in range(3):
         mvp = make_run(
@@ -25,6 +25,7 @@ def grid(root, ttt_lrs=(1e-3,), evaluate: bool = False):
             ttt_lr=None,
             frames_per_iteration=FRAMES,
             seconds_per_iteration=2.0,
+            eval_every=eval_every,
         )
         for lr in ttt_lrs:
             ttt = make_run(
@@ -35,6 +36,7 @@ def grid(root, ttt_lrs=(1e-3,), evaluate: bool = False):
                 ttt_lr=lr,
                 frames_per_iteration=FRAMES,
                 seconds_per_iteration=3.0,
+                eval_every=eval_every,
             )
         if evaluate:
             for run, base in ((mvp, 0.3), (ttt, 0.5)):
@@ -61,6 +63,14 @@ def test_report_gives_the_iqm_and_interval_of_the_final_success(tmp_path):
     for absent in ("`distractor` variant", "`object` variant", "more than one `method.ttt.lr`"):
         assert absent in text  # each missing section says why it is missing
     assert not (tmp_path / "docs" / "images" / "results" / "fig4_distractors.png").exists()
+    assert "deterministic evaluation" not in text  # no run evaluated itself during training
+
+
+def test_report_adds_the_last_deterministic_evaluation_when_runs_have_one(tmp_path):
+    text = write_report(grid(tmp_path / "sweep", eval_every=6), tmp_path / "results.md", reps=4000).read_text()
+    # evaluated at iterations 6, 12, 18: the last is at 18 of 20, success + 0.1; mvp: 0.1 * s * 17/19 + 0.1
+    expected = 100 * (0.1 + 0.1 * 17 / 19)
+    assert re.search(rf"\| franka_reach \| mvp \| 3 \| .* \| {expected:.1f} \[", text)
 
 
 def test_report_draws_the_lr_ablation_and_the_distractor_bars(tmp_path):

@@ -5,11 +5,15 @@ writes). Each row carries the run's identity (``run``: its path below the sweep)
 runs apart (:data:`RUN_FIELDS`: task, method, seed, learning rates, scale, shift), then its measurements:
 
 - ``kind=train``: one row per line of ``metrics.csv`` (iteration, frames, wall time, success rate, ...);
-- ``kind=eval``: one row per evaluation found under ``RUN/eval/``. Summaries are read when present
-  (``summary*.json`` / ``summary*.yaml``: a mapping or a list of them; ``summary*.csv``: a row each), otherwise
-  each per-episode CSV (a ``success`` column, one row per episode) is summarised here. The condition an
-  evaluation ran under (:data:`EVAL_FIELDS`: task, distractor, object, adapt) is taken from the summary, then
-  from a ``config.yaml`` beside it, then from ``key=value`` parts of its path below ``eval/``.
+- ``kind=eval``: one row per evaluation found under ``RUN/eval/``. ``python -m ttt_mc.evaluate`` writes
+  ``eval/<name>.json`` (the summary: success rate and interval, mean return, the task config and the ``adapt``
+  settings it ran with) beside ``eval/<name>.csv`` (one row per episode). Summaries are JSON or YAML files
+  holding a ``success_rate`` (a mapping, or a list of them) and CSVs with a ``success_rate`` column (a row
+  each); a per-episode CSV (a ``success`` column) without a summary of the same name is summarised here. The
+  condition an evaluation ran under (:data:`EVAL_FIELDS`: task, distractor, object, adapt) is taken from the
+  summary, then from a ``config.yaml`` beside it, then from ``key=value`` parts of its path below ``eval/``.
+  Summary fields named like a run's identity (``seed``, ``method``: the evaluation's own) get an ``eval_``
+  prefix.
 """
 
 from __future__ import annotations
@@ -47,11 +51,20 @@ RUN_FIELDS: dict[str, tuple[str, ...]] = {
 }
 # column -> the names an evaluation's summary, config or path may give it.
 EVAL_FIELDS: dict[str, tuple[str, ...]] = {
-    "eval_task": ("eval_task", "task.name", "task"),
-    "eval_distractor": ("eval_distractor", "task.env.distractor", "task.distractor", "distractor"),
-    "eval_object": ("eval_object", "task.env.object", "task.object", "object"),
+    "eval_task": ("eval_task", "task.name", "task_config.name", "task"),
+    "eval_distractor": (
+        "eval_distractor",
+        *(f"{task}.{env}distractor" for task in ("task", "task_config") for env in ("env.", "")),
+        "distractor",
+    ),
+    "eval_object": (
+        "eval_object",
+        *(f"{task}.{env}object" for task in ("task", "task_config") for env in ("env.", "")),
+        "object",
+    ),
     "adapt": ("adapt.mode", "adapt"),
 }
+SKIPPED_SUMMARY_KEYS = ("task_config", "task", "files")  # the full task config and the files written
 EPISODE_MEASURES = {"success": "success_rate", "return": "mean_return", "length": "mean_length"}
 
 
@@ -126,14 +139,16 @@ def _path_conditions(relative: Path) -> dict[str, str]:
     return pairs
 
 
-def _summaries(path: Path) -> list[dict]:
+def read_summaries(path: Path) -> list[dict]:
+    """The evaluation summaries in a JSON, YAML or CSV file; none when it holds no ``success_rate``."""
     if path.suffix == ".csv":
-        return [{key: _number(value) for key, value in row.items()} for row in read_csv(path)]
+        rows = read_csv(path)
+        if not rows or "success_rate" not in rows[0]:
+            return []
+        return [{key: _number(value) for key, value in row.items()} for row in rows]
     loaded = json.loads(path.read_text()) if path.suffix == ".json" else OmegaConf.to_container(OmegaConf.load(path))
     loaded = loaded if isinstance(loaded, list) else [loaded]
-    if not all(isinstance(item, dict) for item in loaded):
-        raise ValueError(f"{path}: expected a mapping or a list of mappings of evaluation results")
-    return loaded
+    return [item for item in loaded if isinstance(item, dict) and "success_rate" in item]
 
 
 def summarise_episodes(path: Path) -> dict[str, object] | None:
@@ -160,25 +175,32 @@ def _flat(mapping: dict, prefix: str = "") -> dict[str, object]:
     return flat
 
 
+def _eval_files(root: Path) -> list[tuple[Path, dict]]:
+    """(file, summary) for every evaluation below ``root``: summaries first, then episode CSVs without one."""
+    found = []
+    for path in sorted(root.rglob("*")):
+        if path.suffix in (".json", ".yaml", ".csv") and path.name != "config.yaml":
+            found += [(path, summary) for summary in read_summaries(path)]
+    summarised = {path.with_suffix("") for path, _ in found}
+    for path in sorted(root.rglob("*.csv")):
+        if path.with_suffix("") not in summarised and (summary := summarise_episodes(path)) is not None:
+            found.append((path, summary))
+    return found
+
+
 def evaluations(run_dir: Path) -> list[dict[str, object]]:
     """One record per evaluation under ``run_dir/eval`` (see the module docstring for what is read)."""
     root = run_dir / "eval"
     if not root.is_dir():
         return []
-    summaries = sorted(
-        path for pattern in ("summary*.json", "summary*.yaml", "summary*.csv") for path in root.rglob(pattern)
-    )
-    if summaries:
-        found = [(path, record) for path in summaries for record in _summaries(path)]
-    else:
-        episodes = ((path, summarise_episodes(path)) for path in sorted(root.rglob("*.csv")))
-        found = [(path, summary) for path, summary in episodes if summary is not None]
+    aliases = {key for keys in EVAL_FIELDS.values() for key in keys}
+    identity = {"run", "kind", *RUN_FIELDS}
     records = []
-    for path, summary in found:
+    for path, summary in _eval_files(root):
         beside = path.parent / "config.yaml"
         config = OmegaConf.to_container(OmegaConf.load(beside), resolve=False) if beside.is_file() else {}
         conditions = _path_conditions(path.relative_to(root))
-        record = {"eval": str(path.relative_to(root))}
+        record: dict[str, object] = {"eval": str(path.relative_to(root).with_suffix(""))}
         for column, keys in EVAL_FIELDS.items():
             value = _first(summary, keys)
             if value is None:
@@ -186,8 +208,10 @@ def evaluations(run_dir: Path) -> list[dict[str, object]]:
             if value is None:
                 value = next((conditions[key] for key in keys if key in conditions), None)
             record[column] = value
-        aliases = {key for keys in EVAL_FIELDS.values() for key in keys}
-        record.update({key: value for key, value in _flat(summary).items() if key not in aliases})
+        measures = {key: value for key, value in summary.items() if key not in SKIPPED_SUMMARY_KEYS}
+        for key, value in _flat(measures).items():
+            if key not in aliases:
+                record[f"eval_{key}" if key in identity else key] = value
         records.append(record)
     return records
 

@@ -44,6 +44,7 @@ class Run:
     frames: np.ndarray
     success: np.ndarray
     wall_time: np.ndarray
+    final_eval_success: float  # the last periodic deterministic evaluation (eval_every), NaN without one
 
     @property
     def setting(self) -> str:
@@ -103,6 +104,14 @@ def load_runs(rows: list[dict]) -> list[Run]:
                 frames=np.array([_float(row["frames"]) for row in train]),
                 success=np.array([_float(row["success_rate"]) for row in train]),
                 wall_time=np.array([_float(row.get("wall_time_s")) for row in train]),
+                final_eval_success=next(
+                    (
+                        _float(row["eval_success_rate"])
+                        for row in reversed(train)
+                        if _optional(row.get("eval_success_rate")) is not None
+                    ),
+                    float("nan"),
+                ),
             )
         )
     return runs
@@ -234,7 +243,9 @@ class Report:
                 ax.fill_between(grid, 100 * low, 100 * high, color=color, alpha=0.2, linewidth=0)
                 final = self.estimate(curves[:, -1])
                 wall = self.estimate(np.interp(grid[-1], run.frames, run.wall_time) for run in members)
-                rows.append([setting, label, str(final.n), format_steps(grid[-1]), final.percent(), wall.plain(1)])
+                row = [setting, label, str(final.n), format_steps(grid[-1]), final.percent(), wall.plain(1)]
+                evaluated = [run.final_eval_success for run in members if not np.isnan(run.final_eval_success)]
+                rows.append([*row, self.estimate(evaluated).percent() if evaluated else "—"])
             ax.set(title=setting, ylabel="success rate (%)", ylim=(-2, 102))
             steps_axis(ax, max(run.frames[-1] for run in runs))
             ax.grid(alpha=0.3)
@@ -245,9 +256,12 @@ class Report:
             "Success rate: the last 200 finished training episodes (the stochastic training policy).",
             "",
         ]
-        self.lines += _table(
-            ["task", "method", "seeds", "steps", "final success % (IQM [95 % CI])", "wall-clock s (IQM [CI])"], rows
-        )
+        header = ["task", "method", "seeds", "steps", "final success % (IQM [95 % CI])", "wall-clock s (IQM [CI])"]
+        if all(row[-1] == "—" for row in rows):  # no run evaluated itself during training (eval_every)
+            rows = [row[:-1] for row in rows]
+        else:
+            header.append("last deterministic evaluation, success %")
+        self.lines += _table(header, rows)
         self._aggregate()
 
     def _aggregate(self) -> None:
