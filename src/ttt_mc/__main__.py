@@ -12,11 +12,10 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from ttt_mc._paths import config_dir
-from ttt_mc.experiments.runner import prepare_sweep_run, register_resolvers
+from ttt_mc.experiments.runner import prepare_sweep_run  # also registers the sweep resolvers
 
 # hydra.run.dir: a resumed run writes into the folder it continues, a new run into runs/<task>_<method>_<time>.
 OmegaConf.register_new_resolver("resume_or", lambda resume, default: default if resume is None else resume)
-register_resolvers()  # -m grids: run folder names and the number of parallel runs
 
 
 def resumed_config(cfg: DictConfig, overrides: list[str]) -> DictConfig:

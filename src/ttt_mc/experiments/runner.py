@@ -65,6 +65,11 @@ def register_resolvers() -> None:
         OmegaConf.register_new_resolver("ttt_mc.run_folder", run_folder_name)
 
 
+# At import, not in a CLI function: launcher workers (loky, submitit) resolve a job's run folder before any of
+# the app's code runs, and they import this module when they unpickle the job.
+register_resolvers()
+
+
 def checkpoint_iteration(run_dir: str | Path) -> int | None:
     """The iteration a run folder's checkpoint has reached, or ``None`` when it has no checkpoint."""
     from ttt_mc.training.run_dir import RunDir
