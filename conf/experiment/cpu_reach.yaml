@@ -3,10 +3,10 @@
 #   python -m ttt_mc -m +experiment=cpu_reach       # stop it any time; the same command continues it
 #   python -m ttt_mc.report runs/cpu_reach
 defaults:
-  - override /scale: cpu
+  - override /scale: cpu   # STUDY SCALE (1/2): the preset of every run (envs, horizon, image size, workers)
 
 scale:
-  iterations: 120   # STUDY SCALE: the length of every run; raise it to continue a finished grid further
+  iterations: 120   # STUDY SCALE (2/2): the length of every run; raising it later extends a finished grid
 
 hydra:
   sweep:

@@ -6,6 +6,8 @@
 defaults:
   - override /scale: paper
 
+progress: false     # cluster jobs log to files: no progress bar
+
 hydra:
   sweep:
     dir: runs/paper_fig3

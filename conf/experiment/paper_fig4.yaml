@@ -7,6 +7,8 @@
 defaults:
   - override /scale: paper
 
+progress: false     # cluster jobs log to files: no progress bar
+
 hydra:
   sweep:
     dir: runs/paper_fig4

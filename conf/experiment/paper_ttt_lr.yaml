@@ -5,6 +5,8 @@
 defaults:
   - override /scale: paper
 
+progress: false     # cluster jobs log to files: no progress bar
+
 hydra:
   sweep:
     dir: runs/paper_ttt_lr
