@@ -40,6 +40,10 @@ def test_experiment_expands_to_its_grid(experiment, runs, scale, swept):
     assert {override.split("=")[0] for job in jobs for override in job} == swept
     folders = {run_folder_name(",".join(sorted(job))) for job in jobs}
     assert len(folders) == runs  # no two runs share a folder
+    with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
+        for job in (jobs[0], jobs[-1]):  # every swept key is one the config has (composing checks it)
+            job_cfg = compose("config", [f"+experiment={experiment}", *job])
+            assert job_cfg.scale.name == scale
 
 
 def test_cpu_reach_scale_field_and_command_line_overrides():
