@@ -49,8 +49,8 @@ class Run:
     @property
     def setting(self) -> str:
         """The panel a run belongs to: its task and any training-time scene variant."""
-        variants = [f"{key}={value}" for key, value in (("distractor", self.distractor), ("object", self.object))]
-        shown = [variant for variant, value in zip(variants, (self.distractor, self.object), strict=True) if value]
+        variants = (("distractor", self.distractor), ("object", self.object))
+        shown = [f"{key}={value}" for key, value in variants if value]
         return f"{self.task} ({', '.join(shown)})" if shown else self.task
 
 
