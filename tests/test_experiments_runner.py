@@ -105,6 +105,7 @@ def test_grid_runs_in_parallel_then_skips_when_run_again(tmp_path):
     sweep = tmp_path / "runs" / "multirun"
     runs = sorted(path for path in sweep.iterdir() if path.is_dir())
     assert [run.name.rsplit(",", 1)[-1] for run in runs] == ["seed=0", "seed=1"]
+    assert not any(key in run.name for run in runs for key in ("progress", "num_workers", "n_jobs"))  # speed only
     assert all(len(metrics(run)) == 2 for run in runs)
     stamps = [run.joinpath("checkpoint.pt").stat().st_mtime_ns for run in runs]
 
