@@ -22,10 +22,12 @@ import hydra  # noqa: E402
 from hydra import compose, initialize_config_dir  # noqa: E402
 from hydra.core.hydra_config import HydraConfig  # noqa: E402
 from hydra.errors import HydraException, MissingConfigException  # noqa: E402
+from hydra.types import RunMode  # noqa: E402
 from omegaconf import DictConfig, OmegaConf  # noqa: E402
 
 from ttt_mc._paths import config_dir  # noqa: E402
 from ttt_mc.errors import ConfigError, UserError  # noqa: E402
+from ttt_mc.experiments.runner import prepare_sweep_run  # noqa: E402  (also registers the sweep resolvers)
 
 USER_ERROR_STATUS = 2
 
@@ -104,6 +106,10 @@ def train_app(cfg: DictConfig) -> None:
     try:
         if cfg.resume:
             cfg, run_dir = resumed_config(cfg, list(HydraConfig.get().overrides.task)), cfg.resume
+        elif HydraConfig.get().mode == RunMode.MULTIRUN:
+            cfg = prepare_sweep_run(cfg, run_dir)
+            if cfg is None:
+                return  # this run of the grid finished earlier
         rows = train(cfg, run_dir)
     except UserError as error:
         _report(error)

@@ -2,7 +2,7 @@
 
 Arguments are ``key=value`` pairs: evaluation settings of ``conf/evaluate.yaml`` (``episodes=50``,
 ``adapt=episodic``, ``adapt.every=5``, ``gif.enabled=false``, ...) and scene overrides of the run's task
-(``task.env.distractor=size``, ``task.env.lighting=dim``; ``task.distractor=size`` is the same). Writes
+(``task.env.distractor=size``, ``task.env.lighting=dim``). Writes
 ``eval/<name>.csv`` (one row per episode), ``eval/<name>.json`` (the summary) and ``eval/<name>.gif`` into the run
 folder and prints the success rate with its 95 % Wilson interval.
 """
