@@ -32,6 +32,7 @@ from ttt_mc.ttt.hook import OPTIMIZERS
 MAX_COUNT = 10**9  # counts beyond this are typos (1e12), not settings
 SEED_LIMIT = 2**32  # numpy's seed range
 MEMORY_HEADROOM = 0.9  # refuse a run whose estimate exceeds this fraction of the free memory
+RENDER_WORKER_BYTES = 512 * 2**20  # one spawned render process, libraries included (benchmarks/soak.py --peak)
 LR_SCHEDULES = ("cos", "constant")
 MISSING = "???"  # OmegaConf's mark of a mandatory value left unset
 
@@ -475,7 +476,10 @@ def mae_parameter_count(size: ViTSize, image_size: int) -> int:
 
 
 def estimate_memory(config: TrainConfig) -> MemoryEstimate:
-    """A conservative estimate of the run's peak memory: pixel buffers, rollout tensors, ViT, models."""
+    """A conservative estimate of the run's peak memory: pixel buffers, rollout tensors, ViT, models, workers.
+
+    It leaves out this process's interpreter and libraries: they are loaded when the free memory is read.
+    """
     scale, method, ppo = config.scale, config.method, config.ppo
     frames = scale.num_envs * scale.horizon
     size = SIZES[config.encoder.name]
@@ -494,6 +498,8 @@ def estimate_memory(config: TrainConfig) -> MemoryEstimate:
         parts["pixel buffers"] = 3 * frames * frame
         # the renderer's frames (shared memory and the env's output), and the decoder warm-up's rollout
         parts["render buffers"] = 2 * scale.num_envs * frame + (2 * ttt.decoder_warmup_frames * frame if ttt else 0)
+        if min(scale.num_workers, scale.num_envs) > 1:
+            parts["render workers"] = min(scale.num_workers, scale.num_envs) * RENDER_WORKER_BYTES
         weights = 4 * mae_parameter_count(size, scale.image_size)
         parts["MAE and TTT optimizer"] = weights * (4 if ttt else 1)
         activations = vit_activation_bytes(size, scale.image_size, 2 * scale.num_envs, 0.0, training=False)

@@ -23,6 +23,7 @@ class RunDir:
     def __init__(self, root: str | Path) -> None:
         self.root = Path(root)
         self.root.mkdir(parents=True, exist_ok=True)
+        self._curves_figure = None
 
     @property
     def checkpoint(self) -> Path:
@@ -66,14 +67,21 @@ class RunDir:
             raise RuntimeError(f"cannot resume: {self.checkpoint} is not a readable checkpoint ({error})") from error
 
     def save_curves(self, rows: list[dict], title: str) -> None:
-        """Success rate and episode return against environment steps."""
-        import matplotlib
+        """Success rate and episode return against environment steps.
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        One figure per run, cleared and redrawn: a new matplotlib figure per checkpoint grew the process by about
+        1 MB a figure over its first hundred figures (``benchmarks/soak.py``).
+        """
+        if self._curves_figure is None:
+            from matplotlib.figure import Figure  # no pyplot: no global figure manager, no GUI backend
 
+            self._curves_figure = Figure(figsize=(10, 3.6))
+            self._curves_figure.subplots(1, 2)
+        fig = self._curves_figure
+        ax_success, ax_return = fig.axes
+        for ax in fig.axes:
+            ax.cla()
         frames = [row["frames"] for row in rows]
-        fig, (ax_success, ax_return) = plt.subplots(1, 2, figsize=(10, 3.6))
         ax_success.plot(frames, [100.0 * row["success_rate"] for row in rows])
         ax_success.set(xlabel="environment steps", ylabel="success rate (%)", ylim=(-2, 102))
         ax_return.plot(frames, [row["episode_return"] for row in rows])
@@ -84,5 +92,4 @@ class RunDir:
         fig.tight_layout()
         buffer = io.BytesIO()
         fig.savefig(buffer, format="png", dpi=110)
-        plt.close(fig)
         atomic_write_bytes(self.curves, buffer.getvalue())
