@@ -4,7 +4,8 @@ Each field carries its type and, where a type is not enough, the rule its value 
 walks a composed config against the schema (missing values, wrong types, unknown keys, out-of-range values),
 then checks what the values must agree on (task scene options, reward terms, minibatches, the encoder's patch
 size and checkpoint, the run folder of ``resume``) and whether the run fits in memory. Every failure is one
-:class:`ConfigError` line naming the key, the value and what was expected. The defaults live in ``conf/``.
+:class:`ConfigError` line naming the key, the value and what was expected. The defaults live in ``conf/``; a key
+added there needs its field here (unknown keys are refused, so a typo never passes silently).
 """
 
 from __future__ import annotations
