@@ -12,7 +12,7 @@ resume: null          # a run folder to continue (it holds config.yaml and check
 progress: true        # tqdm progress bar
 autocast: true        # bf16 autocast for the encoder where the hardware multiplies bf16 fast
 
-ppo:                  # PixMC / MVP defaults (spec section 3)
+ppo:                  # PixMC / MVP defaults (docs/pixmc_spec.md §3)
   clip_epsilon: 0.1
   gamma: 0.99
   gae_lambda: 0.95
@@ -27,6 +27,11 @@ ppo:                  # PixMC / MVP defaults (spec section 3)
   hidden_sizes: [256, 128, 64]
   timeout_is_terminal: true   # PixMC does not bootstrap on timeouts
   success_window: 200         # success rate over the last N finished episodes
+
+eval:                 # deterministic evaluation (mean action) on a separate env, re-seeded each time
+  every: 20           # iterations between evaluations, and after the last (runs shorter than this: none); 0: never
+  episodes: 16        # episodes per evaluation, run in parallel on min(episodes, scale.num_envs) envs
+logger: csv           # csv | tensorboard | wandb | none: TorchRL logger under <run>/logs (metrics.csv always)
 
 hydra:
   run:

@@ -105,6 +105,7 @@ ACCEPTED = {
     ("ppo.max_grad_norm", "huge"),
     ("ppo.init_log_std", "zero"),
     ("ppo.init_log_std", "negative"),
+    ("eval.every", "zero"),  # no periodic evaluation
     ("task.env", "missing"),  # optional nodes
     ("task.reward_scales", "missing"),
 }
@@ -161,7 +162,7 @@ def test_unknown_keys_are_named_with_the_valid_ones():
     [
         (["task=franka_pick", "task.env.distractor=purple"], r"task.env.distractor='purple': .*expected one of"),
         (["task=franka_pick", "+task.env.colour=red"], r"task.env.colour: franka_pick has no such scene option"),
-        (["+task.env.distractor=color"], r"task.env.distractor: franka_reach has no such scene option"),
+        (["+task.env.object=mug"], r"task.env.object: franka_reach has no such scene option"),
         (["task.env.episode_length=0"], r"task.env.episode_length=0: expected a positive integer"),
         (["+task.reward_scales.speed=1.0"], r"task.reward_scales.speed: franka_reach has no such reward term"),
         (["method=oracle", "method.ttt={enabled:true}"], r"method.ttt"),
@@ -180,8 +181,8 @@ def test_values_that_do_not_fit_together(overrides, message):
 
 
 def test_a_known_variant_and_reward_scales_are_accepted():
-    config = validate_config(composed("task=kuka_pick", "task.env.object=mug", "+task.reward_scales.action_penalty=2"))
-    assert config.task.env["object"] == "mug" and config.task.reward_scales == {"action_penalty": 2.0}
+    config = validate_config(composed("task=kuka_pick", "task.env.object=mug", "task.reward_scales.action_penalty=2"))
+    assert config.task.env["object"] == "mug" and config.task.reward_scales["action_penalty"] == 2.0
 
 
 @pytest.mark.skipif(torch.cuda.is_available(), reason="checks the refusal on a machine without CUDA")

@@ -27,6 +27,7 @@ TINY = [
     "ppo.epochs=2",
     "ppo.minibatches=2",
     "progress=false",
+    "eval.every=0",
 ]
 
 
@@ -116,6 +117,7 @@ def test_nan_loss_stops_and_keeps_the_last_good_checkpoint(tmp_path, monkeypatch
         ("ppo.minibatches=3", "ppo.minibatches=3: expected a divisor of"),
         ("scale.image_size=40", "scale.image_size=40: expected a multiple of vit_tiny's patch size 16"),
         ("encoder.checkpoint=/nonexistent/mae.pth", "encoder.checkpoint='/nonexistent/mae.pth': .*not found"),
+        ("logger=mlflowx", "logger='mlflowx': expected one of"),
     ],
 )
 def test_bad_input_fails_before_work_starts(tmp_path, override, message):
@@ -153,9 +155,31 @@ def test_encoder_only_checkpoint_gets_a_decoder_warm_up_before_ttt(tmp_path, mon
     assert any(not torch.equal(decoder_after[k], decoder_before[k]) for k in decoder_before), "the decoder trained"
 
 
+def test_reward_scale_overrides_reach_the_env():
+    from ttt_mc.training.builders import build_env, task_options
+
+    cfg = tiny_cfg("oracle", "task=kuka_cabinet", "task.reward_scales.open_pose_reward=1.5")
+    env = build_env(
+        "kuka_cabinet", num_envs=1, image_size=32, pixels=False, seed=0, num_workers=1, options=task_options(cfg.task)
+    )
+    try:
+        assert env.base_env.task.reward_scales["open_pose_reward"] == 1.5
+        assert env.base_env.task.reward_scales["goal_dist_reward"] == 6.0
+    finally:
+        env.close()
+
+
 @pytest.mark.parametrize("task", ["franka_pick", "kuka_move"])
 def test_task_variant_overrides_reach_the_scene(task):
     cfg = tiny_cfg("oracle", f"task={task}", "task.env.distractor=color", "task.env.object=mug")
-    with closing(builders.build_env(cfg)) as env:
+    assert builders.task_options(cfg.task) == {
+        "distractor": "color",
+        "object": "mug",
+        "reward_scales": dict(cfg.task.reward_scales),
+    }
+    options = builders.task_options(cfg.task)
+    with closing(
+        builders.build_env(task, num_envs=1, image_size=32, pixels=False, seed=0, num_workers=1, options=options)
+    ) as env:
         bodies = {env.base_env.model.body(i).name for i in range(env.base_env.model.nbody)}
     assert any("distractor" in name for name in bodies), sorted(bodies)

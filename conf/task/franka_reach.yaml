@@ -5,3 +5,7 @@ lr_state: 1.0e-3
 lr_pixels: 1.0e-3
 env:                 # scene options (make_env); null: the plain task's
   episode_length: null
+reward_scales:   # reward = sum(scale * term), terms named as in the spec; override any subset
+  dist_reward: 0.08
+  bonus_reward: 0.4
+  action_penalty: 0.01

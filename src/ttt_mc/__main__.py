@@ -94,7 +94,7 @@ def _report(error: UserError) -> None:
 
 @hydra.main(config_path=str(config_dir()), config_name="config", version_base=None)
 def train_app(cfg: DictConfig) -> None:
-    from ttt_mc.training import train  # heavy imports after Hydra has parsed the command line
+    from ttt_mc.training import TrainingInterrupted, train  # heavy imports after Hydra has parsed the command line
 
     run_dir = HydraConfig.get().runtime.output_dir
     try:
@@ -103,6 +103,9 @@ def train_app(cfg: DictConfig) -> None:
         rows = train(cfg, run_dir)
     except UserError as error:
         _report(error)
+    except TrainingInterrupted as stopped:  # SIGINT/SIGTERM: checkpointed at the last finished iteration
+        print(stopped, file=sys.stderr)
+        sys.exit(stopped.exit_code)
     last = rows[-1] if rows else {}
     print(
         f"run folder: {run_dir}\n"

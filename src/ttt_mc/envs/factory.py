@@ -2,12 +2,20 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import torch
 
 from ttt_mc.envs.pixmc_env import PixMCEnv
+from ttt_mc.envs.shifts import SCENE_SHIFTS
 from ttt_mc.envs.tasks import TASKS
 
 ENV_OPTIONS = ("episode_length",)  # options handled by the env itself; tasks add their own (TaskSpec.options)
+
+
+def option_names(name: str) -> list[str]:
+    """The ``**options`` that ``make_env`` accepts for task ``name``."""
+    return sorted({*ENV_OPTIONS, *SCENE_SHIFTS, *TASKS[name].options})
 
 
 def make_env(
@@ -19,12 +27,15 @@ def make_env(
     device: str | torch.device = "cpu",
     seed: int | None = None,
     num_workers: int = 1,
+    reward_scales: Mapping[str, float] | None = None,
     **options: object,
 ) -> PixMCEnv:
     """The PixMC task ``name`` (see ``TASK_NAMES``) as a batched TorchRL env with ``num_envs`` copies.
 
     ``num_workers > 1`` renders across that many processes (one core each); physics stays in this process.
-    ``options``: ``episode_length`` (int, default the spec's) or a task-specific option of that task.
+    ``reward_scales`` overrides any subset of the task's reward scales (``env.task.reward_scales`` lists them).
+    ``options``: ``episode_length`` (int, default the spec's), a scene shift of ``shifts.SCENE_SHIFTS`` (any task)
+    or a task-specific option of that task.
     """
     if name not in TASKS:
         raise ValueError(f"unknown task {name!r}; valid names: {sorted(TASKS)}")
@@ -36,11 +47,16 @@ def make_env(
     for key, value in options.items():
         if key in task.options:
             task = task.options[key](task, value)
+        elif key in SCENE_SHIFTS:
+            task = SCENE_SHIFTS[key](task, value)
         elif key in ENV_OPTIONS:
             env_options[key] = value
         else:
-            valid = sorted({*ENV_OPTIONS, *task.options})
-            raise ValueError(f"unknown option {key!r} for task {name!r}; valid options: {valid}")
+            raise ValueError(f"unknown option {key!r} for task {name!r}; valid options: {option_names(name)}")
+    if reward_scales is not None:
+        if not isinstance(reward_scales, Mapping):
+            raise ValueError(f"reward_scales must be a mapping of term name to number, got {reward_scales!r}")
+        task = task.with_reward_scales(reward_scales)
     episode_length = env_options.get("episode_length")
     if episode_length is not None and (not isinstance(episode_length, int) or episode_length <= 0):
         raise ValueError(f"episode_length must be a positive int, got {episode_length!r}")

@@ -28,13 +28,14 @@ from omegaconf.errors import OmegaConfBaseException
 from ttt_mc.errors import ConfigError
 from ttt_mc.models.checkpoints import BUILTIN, CheckpointError, check_checkpoint
 from ttt_mc.models.mae import SIZES, ViTSize
-from ttt_mc.ttt.hook import OPTIMIZERS
+from ttt_mc.ttt.adaptation import OPTIMIZERS
 
 MAX_COUNT = 10**9  # counts beyond this are typos (1e12), not settings
 SEED_LIMIT = 2**32  # numpy's seed range
 MEMORY_HEADROOM = 0.9  # refuse a run whose estimate exceeds this fraction of the free memory
 RENDER_WORKER_BYTES = 512 * 2**20  # one spawned render process, libraries included (benchmarks/soak.py --peak)
 LR_SCHEDULES = ("cos", "constant")
+LOGGERS = ("csv", "tensorboard", "wandb", "none")  # TorchRL loggers under <run>/logs; metrics.csv is always written
 MISSING = "???"  # OmegaConf's mark of a mandatory value left unset
 
 
@@ -150,6 +151,14 @@ class PPOConfig:
 
 
 @dataclass(kw_only=True)
+class EvalConfig:
+    """``eval``: the periodic deterministic evaluation (mean action) on a separate env."""
+
+    every: int = count(minimum=0)  # 0: never
+    episodes: int = count()
+
+
+@dataclass(kw_only=True)
 class TrainConfig:
     """``conf/config.yaml``: one training run."""
 
@@ -163,6 +172,8 @@ class TrainConfig:
     encoder: EncoderConfig
     scale: ScaleConfig
     ppo: PPOConfig
+    eval: EvalConfig
+    logger: str = one_of(LOGGERS)
 
 
 # ---- the schema walk: types, missing values, unknown keys, rules ----

@@ -5,11 +5,15 @@ from __future__ import annotations
 import csv
 import io
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import torch
 from omegaconf import DictConfig, OmegaConf
 
 from ttt_mc._io import atomic_torch_save, atomic_write_bytes
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 CONFIG_FILE = "config.yaml"
 METRICS_FILE = "metrics.csv"
@@ -23,7 +27,7 @@ class RunDir:
     def __init__(self, root: str | Path) -> None:
         self.root = Path(root)
         self.root.mkdir(parents=True, exist_ok=True)
-        self._curves_figure = None
+        self._curves_figure: Figure | None = None
 
     @property
     def checkpoint(self) -> Path:
@@ -49,8 +53,9 @@ class RunDir:
     def save_metrics(self, rows: list[dict]) -> None:
         if not rows:
             return
+        columns = list(dict.fromkeys(key for row in rows for key in row))  # every column, in order of appearance
         text = io.StringIO()
-        writer = csv.DictWriter(text, fieldnames=list(rows[0]))
+        writer = csv.DictWriter(text, fieldnames=columns, restval="")
         writer.writeheader()
         writer.writerows(rows)
         atomic_write_bytes(self.metrics, text.getvalue().encode())
@@ -67,29 +72,52 @@ class RunDir:
             raise RuntimeError(f"cannot resume: {self.checkpoint} is not a readable checkpoint ({error})") from error
 
     def save_curves(self, rows: list[dict], title: str) -> None:
-        """Success rate and episode return against environment steps.
+        """Success rate and episode return against environment steps (see :func:`curves_figure`).
 
-        One figure per run, cleared and redrawn: a new matplotlib figure per checkpoint grew the process by about
-        1 MB a figure over its first hundred figures (``benchmarks/soak.py``).
+        The run redraws one figure: a new matplotlib figure per checkpoint grew the process by about 1 MB a
+        figure over its first hundred figures (``benchmarks/soak.py``).
         """
-        if self._curves_figure is None:
-            from matplotlib.figure import Figure  # no pyplot: no global figure manager, no GUI backend
-
-            self._curves_figure = Figure(figsize=(10, 3.6))
-            self._curves_figure.subplots(1, 2)
-        fig = self._curves_figure
-        ax_success, ax_return = fig.axes
-        for ax in fig.axes:
-            ax.cla()
-        frames = [row["frames"] for row in rows]
-        ax_success.plot(frames, [100.0 * row["success_rate"] for row in rows])
-        ax_success.set(xlabel="environment steps", ylabel="success rate (%)", ylim=(-2, 102))
-        ax_return.plot(frames, [row["episode_return"] for row in rows])
-        ax_return.set(xlabel="environment steps", ylabel="episode return")
-        for ax in (ax_success, ax_return):
-            ax.grid(alpha=0.3)
-        fig.suptitle(title)
-        fig.tight_layout()
+        self._curves_figure = curves_figure(rows, title, self._curves_figure)
         buffer = io.BytesIO()
-        fig.savefig(buffer, format="png", dpi=110)
+        self._curves_figure.savefig(buffer, format="png", dpi=110)
         atomic_write_bytes(self.curves, buffer.getvalue())
+
+
+def curves_figure(rows: list[dict], title: str, fig: Figure | None = None) -> Figure:
+    """Success rate and return of the training policy (lines) and of the deterministic evaluations (dots).
+
+    Steps are in millions on at most six ticks, so the labels never run into each other. Draws into ``fig``
+    (cleared; one made by this function) when given, else into a new figure (no pyplot: no global state).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import FuncFormatter, MaxNLocator
+
+    if fig is None:
+        fig = Figure(figsize=(10, 3.6))
+        FigureCanvasAgg(fig)
+        fig.subplots(1, 2)
+    ax_success, ax_return = fig.axes
+    for ax in fig.axes:
+        ax.cla()
+    steps = [row["frames"] for row in rows]
+    evaluated = [row for row in rows if row.get("eval_success_rate", "") != ""]
+    ax_success.plot(steps, [100.0 * row["success_rate"] for row in rows], label="training (sampled actions)")
+    ax_return.plot(steps, [row["episode_return"] for row in rows], label="training (sampled actions)")
+    if evaluated:
+        eval_steps = [row["frames"] for row in evaluated]
+        ax_success.plot(
+            eval_steps, [100.0 * row["eval_success_rate"] for row in evaluated], "o", label="evaluation (mean action)"
+        )
+        ax_return.plot(eval_steps, [row["eval_return"] for row in evaluated], "o", label="evaluation (mean action)")
+        ax_success.legend(loc="upper left", fontsize="small")
+    ax_success.set(ylabel="success rate (%)", ylim=(-2, 102))
+    ax_return.set(ylabel="episode return")
+    for ax in (ax_success, ax_return):
+        ax.set_xlabel("environment steps (millions)")
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=6))
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1e6:g}"))
+        ax.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
