@@ -5,11 +5,15 @@ from __future__ import annotations
 import csv
 import io
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import torch
 from omegaconf import DictConfig, OmegaConf
 
 from ttt_mc._io import atomic_torch_save, atomic_write_bytes
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 CONFIG_FILE = "config.yaml"
 METRICS_FILE = "metrics.csv"
@@ -23,6 +27,7 @@ class RunDir:
     def __init__(self, root: str | Path) -> None:
         self.root = Path(root)
         self.root.mkdir(parents=True, exist_ok=True)
+        self._curves_figure: Figure | None = None
 
     @property
     def checkpoint(self) -> Path:
@@ -67,30 +72,36 @@ class RunDir:
             raise RuntimeError(f"cannot resume: {self.checkpoint} is not a readable checkpoint ({error})") from error
 
     def save_curves(self, rows: list[dict], title: str) -> None:
-        """Success rate and episode return against environment steps (see :func:`curves_figure`)."""
-        import matplotlib.pyplot as plt
+        """Success rate and episode return against environment steps (see :func:`curves_figure`).
 
-        fig = curves_figure(rows, title)
+        The run redraws one figure: a new matplotlib figure per checkpoint grew the process by about 1 MB a
+        figure over its first hundred figures (``benchmarks/soak.py``).
+        """
+        self._curves_figure = curves_figure(rows, title, self._curves_figure)
         buffer = io.BytesIO()
-        fig.savefig(buffer, format="png", dpi=110)
-        plt.close(fig)
+        self._curves_figure.savefig(buffer, format="png", dpi=110)
         atomic_write_bytes(self.curves, buffer.getvalue())
 
 
-def curves_figure(rows: list[dict], title: str):
+def curves_figure(rows: list[dict], title: str, fig: Figure | None = None) -> Figure:
     """Success rate and return of the training policy (lines) and of the deterministic evaluations (dots).
 
-    Steps are in millions on at most six ticks, so the labels never run into each other.
+    Steps are in millions on at most six ticks, so the labels never run into each other. Draws into ``fig``
+    (cleared; one made by this function) when given, else into a new figure (no pyplot: no global state).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
     from matplotlib.ticker import FuncFormatter, MaxNLocator
 
+    if fig is None:
+        fig = Figure(figsize=(10, 3.6))
+        FigureCanvasAgg(fig)
+        fig.subplots(1, 2)
+    ax_success, ax_return = fig.axes
+    for ax in fig.axes:
+        ax.cla()
     steps = [row["frames"] for row in rows]
     evaluated = [row for row in rows if row.get("eval_success_rate", "") != ""]
-    fig, (ax_success, ax_return) = plt.subplots(1, 2, figsize=(10, 3.6))
     ax_success.plot(steps, [100.0 * row["success_rate"] for row in rows], label="training (sampled actions)")
     ax_return.plot(steps, [row["episode_return"] for row in rows], label="training (sampled actions)")
     if evaluated:
