@@ -544,8 +544,9 @@ def estimate_memory(config: TrainConfig) -> MemoryEstimate:
         parts["pixel buffers"] = 3 * frames * frame
         # the renderer's frames (shared memory and the env's output), and the decoder warm-up's rollout
         parts["render buffers"] = 2 * scale.num_envs * frame + (2 * ttt.decoder_warmup_frames * frame if ttt else 0)
-        if min(scale.num_workers, scale.num_envs) > 1:
-            parts["render workers"] = min(scale.num_workers, scale.num_envs) * RENDER_WORKER_BYTES
+        workers = min(available_cpus() if scale.num_workers == "auto" else scale.num_workers, scale.num_envs)
+        if workers > 1:
+            parts["render workers"] = workers * RENDER_WORKER_BYTES
         weights = 4 * mae_parameter_count(size, scale.image_size)
         parts["MAE and TTT optimizer"] = weights * (4 if ttt else 1)
         activations = vit_activation_bytes(size, scale.image_size, 2 * scale.num_envs, 0.0, training=False)
