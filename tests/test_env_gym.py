@@ -63,8 +63,8 @@ def test_an_action_of_the_wrong_shape_is_refused():
 
 
 def test_unknown_keyword_is_a_type_error_naming_the_valid_ones():
-    with pytest.raises(TypeError, match=r"unexpected keyword argument 'distractor'.*'episode_length'"):
-        gym.make("ttt_mc/FrankaReach-v0", pixels=False, distractor="color")
+    with pytest.raises(TypeError, match=r"unexpected keyword argument 'colour'.*'episode_length'"):
+        gym.make("ttt_mc/FrankaReach-v0", pixels=False, colour="red")
 
 
 def test_make_vec_is_one_batched_env_with_same_step_autoreset():
