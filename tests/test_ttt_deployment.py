@@ -11,7 +11,7 @@ from torchrl.envs import RewardSum, TransformedEnv
 from ttt_mc._paths import config_dir
 from ttt_mc.envs import make_env
 from ttt_mc.evaluation import run_episodes
-from ttt_mc.training.builders import build_mae_for, build_policy
+from ttt_mc.training.from_config import mae_from_config, policy_from_config
 from ttt_mc.ttt.deployment import DeploymentTTT
 
 SETTINGS = {"every": 2, "window": 8, "steps": 1, "batch_size": 4, "mask_ratio": 0.75, "optimizer": "sgd", "lr": 1e-2}
@@ -22,9 +22,9 @@ def pixel_policy():
     with initialize_config_dir(str(config_dir()), version_base=None):
         cfg = compose("config", overrides=["method=ttt", "scale.image_size=32", "autocast=false"])
     torch.manual_seed(0)
-    mae = build_mae_for(cfg)
+    mae, _ = mae_from_config(cfg, torch.device("cpu"))
     env = TransformedEnv(make_env("franka_reach", 2, image_size=32, seed=0, episode_length=4), RewardSum())
-    policy = build_policy(cfg, env, torch.device("cpu"), mae)
+    policy = policy_from_config(cfg, env, mae, torch.device("cpu"))
     yield env, policy, mae
     env.close()
 
