@@ -6,7 +6,7 @@ defaults:
   - _self_
 
 data:
-  folder: null  # ImageNet-style folder (recursive jpg/png); null = scikit-image's sample photographs
+  folder: null  # ImageNet-style folder (recursive jpg/png); null = the bundled photographs (pretrain/data.py)
 
 train:
   steps: 1000
@@ -23,6 +23,11 @@ train:
   seed: 0
   checkpoint_every: 200
   log_every: 10
+  # progressive resolution: [[img_size, first_step], ...], e.g. [[64, 0], [112, 4000]]; null = encoder.img_size.
+  # Checkpoints and the export stay at encoder.img_size (the position-embedding reference grid).
+  resolutions: null
+
+heldout_crops: 64  # fixed crops of the held-out photographs scored at each checkpoint and size; 0 = none
 
 out_dir: null  # null = Hydra's run directory
 resume: null  # a checkpoint written by an earlier run

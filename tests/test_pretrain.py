@@ -11,8 +11,17 @@ from PIL import Image
 
 from ttt_mc.models import CheckpointError, build_mae, save_mae_checkpoint
 from ttt_mc.pretrain import PretrainSettings, pretrain, reconstruction_grid, warmup_decoder
-from ttt_mc.pretrain.data import ImagePool, crop_box, load_image_pool, sample_batch
-from ttt_mc.pretrain.reconstruction import reconstruct
+from ttt_mc.pretrain.data import (
+    ImagePool,
+    crop_box,
+    heldout_crops,
+    heldout_photos,
+    load_image_pool,
+    natural_photos,
+    sample_batch,
+)
+from ttt_mc.pretrain.reconstruction import masked_loss, reconstruct
+from ttt_mc.pretrain.train import set_image_size
 
 TINY = dict(embed_dim=32, depth=2, num_heads=2, decoder_embed_dim=16, decoder_depth=1, decoder_num_heads=2)
 IMG = 32
@@ -68,6 +77,42 @@ def test_checkpoints_load_back_bit_exactly_and_resume_continues_exactly(tmp_path
         assert torch.equal(resumed.state_dict()[key], value), key
 
 
+def test_progressive_resolution_trains_at_each_size_and_resumes_across_the_switch(tmp_path):
+    pool = ImagePool(smooth_images(), 128)
+    grow = dict(steps=6, resolutions=[[IMG, 0], [48, 3]])
+    heldout = {IMG: sample_batch(pool, 4, IMG, torch.Generator()), 48: sample_batch(pool, 4, 48, torch.Generator())}
+    straight = tiny_mae()
+    result = pretrain(straight, pool, settings(**grow), tmp_path / "a", heldout=heldout)
+    assert straight.encoder.img_size == IMG and straight.encoder.pos_embed.shape[1] == 1 + (IMG // 8) ** 2
+    assert sorted(result.heldout_losses) == [2, 4, 6] and sorted(result.heldout_losses[4]) == [IMG, 48]
+    saved = torch.load(tmp_path / "a" / "checkpoint-000004.pth", weights_only=False)  # written during the 48 px phase
+    assert saved["model"]["pos_embed"].shape[1] == 1 + (IMG // 8) ** 2
+    assert saved["heldout_loss"] == result.heldout_losses[4]
+    resumed = tiny_mae(seed=123)
+    pretrain(resumed, pool, settings(**grow), tmp_path / "b", resume=tmp_path / "a" / "checkpoint-000002.pth")
+    for key, value in straight.state_dict().items():
+        assert torch.equal(resumed.state_dict()[key], value), key
+
+
+def test_other_sizes_get_the_position_embeddings_a_checkpoint_loads_with(tmp_path):
+    mae = tiny_mae()
+    save_mae_checkpoint(tmp_path / "m.pth", mae)
+    loaded = build_mae("vit_tiny", tmp_path / "m.pth", img_size=48, patch_size=8, **TINY)
+    set_image_size(mae, 48, reference_grid=IMG // 8)
+    assert torch.allclose(mae.encoder.pos_embed, loaded.encoder.pos_embed, atol=1e-6)
+    assert torch.allclose(mae.decoder_pos_embed, loaded.decoder_pos_embed, atol=1e-6)
+    images = sample_batch(ImagePool(smooth_images(), 128), 3, 48, torch.Generator())
+    assert masked_loss(mae, images) == pytest.approx(masked_loss(loaded, images), abs=1e-5)
+    with pytest.raises(ValueError, match="img_size 50 is not divisible by patch size 8"):
+        set_image_size(mae, 50, reference_grid=4)
+
+
+@pytest.mark.parametrize("bad", [[[32, 1]], [[32, 0], [48, 0]], [[0, 0]], []])
+def test_bad_resolution_schedules_are_rejected(bad):
+    with pytest.raises(ValueError, match="resolutions"):
+        settings(resolutions=bad)
+
+
 def test_resume_errors_name_the_file_and_problem(tmp_path):
     pool = ImagePool(smooth_images(1), 128)
     wide = tmp_path / "wide.pth"
@@ -116,10 +161,15 @@ def test_random_resized_crop_boxes_respect_scale_and_ratio():
         assert 3 / 4 - 0.05 <= w / h <= 4 / 3 + 0.05
 
 
-def test_default_pool_is_scikit_image_photographs():
+def test_default_pool_is_the_bundled_photographs_and_never_the_heldout_ones():
     pool = load_image_pool(None, IMG)
-    assert len(pool) >= 10
+    assert len(pool) >= 14
     assert all(img.shape[0] == 3 and min(img.shape[1:]) <= 4 * IMG for img in pool.sources)
+    train, heldout = natural_photos(), heldout_photos()
+    assert len(heldout) >= 1
+    assert not any(a.shape == b.shape and torch.equal(a, b) for a in train for b in heldout)
+    crops = heldout_crops(IMG, count=8)
+    assert crops.shape == (8, 3, IMG, IMG) and torch.equal(crops, heldout_crops(IMG, count=8))
 
 
 def test_warmup_decoder_trains_only_the_decoder(tmp_path):

@@ -11,7 +11,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from ttt_mc._paths import config_dir
 from ttt_mc.models import build_mae, save_mae_checkpoint
-from ttt_mc.pretrain.data import load_image_pool
+from ttt_mc.pretrain.data import heldout_crops, load_image_pool
 from ttt_mc.pretrain.train import PretrainSettings, pretrain
 
 EXPORT_DTYPES = {"float32": torch.float32, "float16": torch.float16, "bfloat16": torch.bfloat16}
@@ -24,14 +24,16 @@ def run(cfg: DictConfig, out_dir: Path) -> None:
         raise ValueError(f"export_dtype must be one of {sorted(EXPORT_DTYPES)}, got {cfg.export_dtype!r}")
     if cfg.threads is not None:
         torch.set_num_threads(int(cfg.threads))
-    pool = load_image_pool(cfg.data.folder, cfg.encoder.img_size)
     enc = cfg.encoder
+    sizes = sorted({size for size, _ in settings.resolutions or [(enc.img_size, 0)]})
+    pool = load_image_pool(cfg.data.folder, max(sizes))
+    heldout = {size: heldout_crops(size, cfg.heldout_crops) for size in sizes} if cfg.heldout_crops else None
     mae = build_mae(enc.name, enc.checkpoint, img_size=enc.img_size).to(cfg.device)
     if enc.checkpoint is not None:
         info = mae.checkpoint_info
         print(f"initialised from {info.path} ({info.format} format, decoder: {info.has_decoder})")
     config = OmegaConf.to_container(cfg, resolve=True)
-    result = pretrain(mae, pool, settings, out_dir, resume=cfg.resume, extra={"config": config})
+    result = pretrain(mae, pool, settings, out_dir, resume=cfg.resume, extra={"config": config}, heldout=heldout)
     if result.losses:
         print(f"loss: first step {result.losses[0]:.4f}, last step {result.losses[-1]:.4f}")
     print(f"checkpoint: {result.checkpoint}")

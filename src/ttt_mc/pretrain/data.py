@@ -1,9 +1,12 @@
-"""Pre-training images: an ImageNet-style folder, or scikit-image's bundled natural photographs.
+"""Pre-training images: an ImageNet-style folder, or the natural photographs the installed packages ship.
 
 The augmentation is MAE-Lite's: RandomResizedCrop (scale 0.08-1, ratio 3/4-4/3) and a horizontal flip,
 written in torch. Unfaithful detail: crops are resized bicubically with antialiasing, where MAE-Lite
-picks a random interpolation. The offline default has only a dozen photographs; random crops of them are
-drawn afresh for every sample, so the "data set" is an endless stream of crops of those photos.
+picks a random interpolation. The offline default has only about fifteen photographs (scikit-image's,
+scikit-learn's china.jpg when scikit-learn is installed); random crops of them are drawn afresh for every
+sample, so the "data set" is an endless stream of crops of those photos. Two further photographs
+(matplotlib's grace_hopper.jpg, scikit-learn's flower.jpg) are held out: never trained on, they measure
+reconstruction on natural images the encoder has not seen (:func:`heldout_crops`).
 """
 
 from __future__ import annotations
@@ -33,6 +36,11 @@ SKIMAGE_PHOTOS = (
     "brick",
     "clock",
 )
+# scikit-learn's sample images (only when scikit-learn is installed): trained on / held out.
+SKLEARN_TRAIN_PHOTOS = ("china.jpg",)
+SKLEARN_HELDOUT_PHOTOS = ("flower.jpg",)
+MATPLOTLIB_HELDOUT_PHOTOS = ("grace_hopper.jpg",)
+HELDOUT_SEED = 0
 CROP_SCALE = (0.08, 1.0)
 CROP_RATIO = (3 / 4, 4 / 3)
 # Sources are downscaled once so their short side is at most this many output sizes: even the smallest
@@ -92,6 +100,42 @@ def skimage_photos() -> list[torch.Tensor]:
     return [*photos, _to_chw_uint8(left), _to_chw_uint8(right)]
 
 
+def sklearn_photos(names: Sequence[str]) -> list[torch.Tensor]:
+    """scikit-learn's bundled sample photographs by file name; none when scikit-learn is not installed."""
+    try:
+        from sklearn.datasets import load_sample_image
+    except ImportError:
+        return []
+    return [_to_chw_uint8(load_sample_image(name)) for name in names]
+
+
+def matplotlib_photos(names: Sequence[str]) -> list[torch.Tensor]:
+    """Photographs from matplotlib's bundled ``sample_data`` by file name."""
+    from matplotlib import cbook
+
+    photos = []
+    for name in names:
+        with Image.open(cbook.get_sample_data(name)) as im:
+            photos.append(_to_chw_uint8(np.asarray(im.convert("RGB"))))
+    return photos
+
+
+def natural_photos() -> list[torch.Tensor]:
+    """The offline training photographs: scikit-image's, plus scikit-learn's china.jpg if installed."""
+    return [*skimage_photos(), *sklearn_photos(SKLEARN_TRAIN_PHOTOS)]
+
+
+def heldout_photos() -> list[torch.Tensor]:
+    """Natural photographs kept out of training: matplotlib's grace_hopper.jpg (and flower.jpg if installed)."""
+    return [*matplotlib_photos(MATPLOTLIB_HELDOUT_PHOTOS), *sklearn_photos(SKLEARN_HELDOUT_PHOTOS)]
+
+
+def heldout_crops(size: int, count: int = 64, seed: int = HELDOUT_SEED) -> torch.Tensor:
+    """(count, 3, size, size) uint8: fixed random resized crops of :func:`heldout_photos`, same for every call."""
+    pool = ImagePool(heldout_photos(), max_short_side=SOURCE_SHORT_SIDE_FACTOR * size)
+    return sample_batch(pool, count, size, torch.Generator().manual_seed(seed))
+
+
 def folder_images(folder: str | Path) -> list[Path]:
     """All jpg/png files under ``folder`` (recursive, sorted); errors if missing or empty."""
     folder = Path(folder)
@@ -104,8 +148,8 @@ def folder_images(folder: str | Path) -> list[Path]:
 
 
 def load_image_pool(folder: str | Path | None, img_size: int) -> ImagePool:
-    """The pool for ``folder``, or the scikit-image photographs when ``folder`` is None."""
-    sources = skimage_photos() if folder is None else folder_images(folder)
+    """The pool for ``folder``, or :func:`natural_photos` when ``folder`` is None; ``img_size``: the largest used."""
+    sources = natural_photos() if folder is None else folder_images(folder)
     return ImagePool(sources, max_short_side=SOURCE_SHORT_SIDE_FACTOR * img_size)
 
 

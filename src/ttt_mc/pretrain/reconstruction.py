@@ -47,6 +47,20 @@ def reconstruct(
     return {name: denormalize_pixels(panel).cpu() for name, panel in panels.items()}
 
 
+@torch.no_grad()
+def masked_loss(
+    mae: MaskedAutoencoderViT, images_uint8: torch.Tensor, mask_ratio: float = 0.75, seed: int = 0
+) -> float:
+    """Mean masked-reconstruction loss in eval mode, masks fixed by ``seed`` so two encoders are compared alike."""
+    mae.eval()
+    device = next(mae.parameters()).device
+    imgs = normalize_pixels(images_uint8.to(device))
+    with torch.random.fork_rng(devices=[device] if device.type == "cuda" else []):
+        torch.manual_seed(seed)
+        loss, _, _ = mae(imgs, mask_ratio)
+    return loss.item()
+
+
 def reconstruction_grid(
     mae: MaskedAutoencoderViT,
     images_uint8: torch.Tensor,

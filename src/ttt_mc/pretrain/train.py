@@ -3,12 +3,19 @@
 Recipe (MAE-Lite ``mae_lite_exp.py``): AdamW betas (0.9, 0.95), weight decay 0.05 except on norms,
 biases and the cls/mask tokens, linear warm-up then cosine decay to ``min_lr``, lr = ``base_lr`` x
 batch / 256, norm-pix loss, mask ratio 0.75. The loop counts optimiser steps, not epochs.
+
+Progressive resolution (``resolutions``): later steps can train at larger images. The model's own
+``img_size`` is the reference: at another size the fixed sin-cos position embeddings are re-evaluated in
+the reference grid's coordinates, exactly as loading a checkpoint at another size does, so a model
+trained this way and loaded at any of its training sizes sees the embeddings it was trained with.
+Checkpoints are always written at the reference size.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from itertools import pairwise
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -17,7 +24,9 @@ from tqdm import tqdm
 
 from ttt_mc.models import MaskedAutoencoderViT, encoder_autocast, normalize_pixels, save_mae_checkpoint
 from ttt_mc.models.checkpoints import CheckpointError, load_checkpoint, read_checkpoint
+from ttt_mc.models.mae import sincos_pos_embed
 from ttt_mc.pretrain.data import CROP_RATIO, CROP_SCALE, ImagePool, sample_batch
+from ttt_mc.pretrain.reconstruction import masked_loss
 
 LR_REFERENCE_BATCH = 256
 NO_DECAY_NAMES = ("cls_token", "pos_embed", "mask_token", "decoder_pos_embed")
@@ -42,6 +51,8 @@ class PretrainSettings:
     seed: int = 0
     checkpoint_every: int = 200
     log_every: int = 10
+    # [[img_size, first_step], ...]: train at img_size from first_step on; None = the model's size throughout
+    resolutions: tuple[tuple[int, int], ...] | None = None
 
     def __post_init__(self) -> None:
         for name in ("steps", "batch_size", "checkpoint_every", "log_every"):
@@ -54,6 +65,22 @@ class PretrainSettings:
         self.betas = tuple(self.betas)
         self.crop_scale = tuple(self.crop_scale)
         self.crop_ratio = tuple(self.crop_ratio)
+        if self.resolutions is not None:
+            self.resolutions = tuple((int(size), int(first)) for size, first in self.resolutions)
+            firsts = [first for _, first in self.resolutions]
+            if not firsts or firsts[0] != 0 or any(b <= a for a, b in pairwise(firsts)):
+                raise ValueError(
+                    f"resolutions must be [[img_size, first_step], ...] with first steps 0, then increasing; "
+                    f"got {self.resolutions}"
+                )
+            if any(size <= 0 for size, _ in self.resolutions):
+                raise ValueError(f"resolutions need positive image sizes, got {self.resolutions}")
+
+    def img_size_at(self, step: int, default: int) -> int:
+        """The image size trained at ``step``: the last ``resolutions`` entry started by then."""
+        if self.resolutions is None:
+            return default
+        return [size for size, first in self.resolutions if first <= step][-1]
 
     @property
     def peak_lr(self) -> float:
@@ -67,6 +94,7 @@ class PretrainResult:
     losses: list[float] = field(default_factory=list)
     checkpoint: Path | None = None
     imgs_per_s: float = 0.0
+    heldout_losses: dict[int, dict[int, float]] = field(default_factory=dict)  # step -> {img_size: loss}
 
 
 def lr_at(step: int, settings: PretrainSettings) -> float:
@@ -87,6 +115,21 @@ def param_groups(model: torch.nn.Module, weight_decay: float) -> list[dict]:
         skip = param.ndim <= 1 or name.split(".")[-1] in NO_DECAY_NAMES
         (no_decay if skip else decay).append(param)
     return [{"params": decay, "weight_decay": weight_decay}, {"params": no_decay, "weight_decay": 0.0}]
+
+
+def set_image_size(mae: MaskedAutoencoderViT, img_size: int, reference_grid: int) -> None:
+    """Make ``mae`` take ``img_size`` images, with sin-cos position embeddings in ``reference_grid`` coordinates."""
+    enc = mae.encoder
+    if img_size % enc.patch_size:
+        raise ValueError(f"img_size {img_size} is not divisible by patch size {enc.patch_size}")
+    grid = img_size // enc.patch_size
+    source = None if grid == reference_grid else reference_grid
+    with torch.no_grad():
+        for owner, name in ((enc, "pos_embed"), (mae, "decoder_pos_embed")):
+            old = getattr(owner, name)
+            pos = sincos_pos_embed(old.shape[-1], grid, source_grid_size=source).unsqueeze(0)
+            setattr(owner, name, torch.nn.Parameter(pos.to(old.device, old.dtype), requires_grad=False))
+    enc.img_size, enc.grid_size = img_size, grid
 
 
 def make_optimizer(mae: MaskedAutoencoderViT, settings: PretrainSettings) -> torch.optim.AdamW:
@@ -117,15 +160,18 @@ def pretrain(
     out_dir: str | Path,
     resume: str | Path | None = None,
     extra: dict | None = None,
+    heldout: dict[int, torch.Tensor] | None = None,
 ) -> PretrainResult:
     """Train ``mae`` in place for ``settings.steps`` steps (counting those done before a resume).
 
     Checkpoints ``out_dir/checkpoint-{step:06d}.pth`` every ``checkpoint_every`` steps and at the end, in
     the official MAE layout plus the optimiser and RNG states that make a resumed run continue exactly.
-    ``extra`` is stored alongside (e.g. the run configuration). Seeds torch's global RNG with
+    ``extra`` is stored alongside (e.g. the run configuration). ``heldout`` ({img_size: uint8 images}) is
+    scored with fixed masks at every checkpoint, printed and stored there. Seeds torch's global RNG with
     ``settings.seed``, because the masks are drawn from it.
     """
     device = next(mae.parameters()).device
+    reference_size, reference_grid = mae.encoder.img_size, mae.encoder.grid_size
     optimizer = make_optimizer(mae, settings)
     data_rng = torch.Generator().manual_seed(settings.seed)
     torch.manual_seed(settings.seed)
@@ -137,25 +183,43 @@ def pretrain(
     for step in bar:
         for group in optimizer.param_groups:
             group["lr"] = lr_at(step, settings)
-        pixels = sample_batch(
-            pool,
-            settings.batch_size,
-            mae.encoder.img_size,
-            data_rng,
-            settings.crop_scale,
-            settings.crop_ratio,
-        )
+        size = settings.img_size_at(step, reference_size)
+        if size != mae.encoder.img_size:
+            set_image_size(mae, size, reference_grid)
+        pixels = sample_batch(pool, settings.batch_size, size, data_rng, settings.crop_scale, settings.crop_ratio)
         result.losses.append(train_step(mae, optimizer, pixels.to(device), settings.mask_ratio, settings.bf16))
         done = step + 1
         if done % settings.log_every == 0 or done == settings.steps:
             rate = settings.batch_size * (done - start) / (time.perf_counter() - begin)
-            bar.set_postfix(loss=f"{result.losses[-1]:.4f}", img_s=f"{rate:.0f}")
+            bar.set_postfix(loss=f"{result.losses[-1]:.4f}", img_s=f"{rate:.0f}", px=size)
         if done % settings.checkpoint_every == 0 or done == settings.steps:
+            set_image_size(mae, reference_size, reference_grid)
+            scores = _score_heldout(mae, heldout or {}, reference_grid)
+            if scores:
+                result.heldout_losses[done] = scores
+                bar.write(f"step {done}: held-out loss " + ", ".join(f"{s} px {v:.4f}" for s, v in scores.items()))
             path = Path(out_dir) / f"checkpoint-{done:06d}.pth"
-            result.checkpoint = _save(path, mae, optimizer, done, data_rng, settings, extra)
+            stored = {**(extra or {}), "heldout_loss": scores}
+            result.checkpoint = _save(path, mae, optimizer, done, data_rng, settings, stored)
+            set_image_size(mae, size, reference_grid)
+    set_image_size(mae, reference_size, reference_grid)
     elapsed = time.perf_counter() - begin
     result.imgs_per_s = settings.batch_size * (settings.steps - start) / elapsed if elapsed > 0 else 0.0
     return result
+
+
+def _score_heldout(
+    mae: MaskedAutoencoderViT, heldout: dict[int, torch.Tensor], reference_grid: int
+) -> dict[int, float]:
+    """Fixed-mask reconstruction loss per image size; leaves ``mae`` in training mode at its reference size."""
+    reference_size = mae.encoder.img_size
+    scores = {}
+    for size, images in sorted(heldout.items()):
+        set_image_size(mae, size, reference_grid)
+        scores[size] = masked_loss(mae, images)
+    set_image_size(mae, reference_size, reference_grid)
+    mae.train()
+    return scores
 
 
 def _save(
