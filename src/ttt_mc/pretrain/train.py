@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import math
 import time
-from itertools import pairwise
 from dataclasses import asdict, dataclass, field
+from itertools import pairwise
 from pathlib import Path
 
 import torch
