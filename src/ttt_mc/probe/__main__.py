@@ -1,0 +1,151 @@
+"""``python -m ttt_mc.probe task=franka_reach``: what frozen encoder features tell a linear read-out.
+
+Held-out wrist frames (``probe/frames.py``) are encoded by three encoders: the packaged one
+(``encoder.checkpoint``), a randomly initialised one, and the packaged one after ``ttt.rounds`` rounds of
+the training loop's ``TTTHook`` on the fitting frames. For the cls token and for the mean of the patch
+tokens, ridge regressions (penalty chosen on a validation split of the fitting frames, by env) predict
+whether the goal is in view, its image position (u, v; fitted and scored on frames where it is in view)
+and the task part of the oracle state. Scores are R^2 on frames of other episodes (another env seed).
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import hydra
+import torch
+from omegaconf import DictConfig
+from tensordict import TensorDict
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+from ttt_mc._paths import config_dir
+from ttt_mc.envs import make_env
+from ttt_mc.models import MaskedAutoencoderViT, build_mae
+from ttt_mc.probe.features import FEATURES, encoder_features
+from ttt_mc.probe.frames import ProbeFrames, collect_probe_frames
+from ttt_mc.probe.ridge import RidgeProbe, fit_ridge, r2_score
+from ttt_mc.ttt import TTTHook
+
+VALIDATION_ENV_FRACTION = 0.25  # the last quarter of the fitting envs choose the ridge penalty
+MIN_IN_VIEW = 8  # fewer in-view frames than this in a split: no (u, v) score
+
+
+@dataclass
+class ProbeScores:
+    """Test-set scores of one encoder and feature."""
+
+    in_view_accuracy: float
+    in_view_r2: float
+    u_r2: float
+    v_r2: float
+    task_state_r2: float
+
+
+def frames_for(cfg: DictConfig, count: int, seed: int) -> ProbeFrames:
+    env = make_env(
+        cfg.task.name, num_envs=cfg.num_envs, image_size=cfg.image_size, seed=seed, episode_length=cfg.episode_length
+    )
+    try:
+        return collect_probe_frames(env, count, cfg.scripted_prob, cfg.every, seed=seed)
+    finally:
+        env.close()
+
+
+def _split_score(
+    x: dict[str, torch.Tensor], y: dict[str, torch.Tensor], masks: dict[str, torch.Tensor]
+) -> tuple[RidgeProbe, torch.Tensor] | None:
+    """Fit on masks["fit"], choose the penalty on masks["val"], return R^2 per column on the test split."""
+    if any(int(m.sum()) < MIN_IN_VIEW for m in masks.values()):
+        return None
+    probe = fit_ridge(x["fit"][masks["fit"]], y["fit"][masks["fit"]], x["val"][masks["val"]], y["val"][masks["val"]])
+    return probe, r2_score(probe.predict(x["test"][masks["test"]]), y["test"][masks["test"]])
+
+
+def probe_scores(features: dict[str, torch.Tensor], frames: dict[str, ProbeFrames]) -> ProbeScores:
+    """Scores of one feature array per split (keys ``fit``, ``val``, ``test``)."""
+    every = {split: torch.ones(len(f), dtype=torch.bool) for split, f in frames.items()}
+    visible = {split: f.in_view[:, 0] > 0.5 for split, f in frames.items()}
+    view_probe, view_r2 = _split_score(features, {s: f.in_view for s, f in frames.items()}, every)
+    predicted = view_probe.predict(features["test"])[:, 0] > 0.5
+    accuracy = (predicted == visible["test"]).double().mean().item()
+    uv = _split_score(features, {s: f.goal_uv for s, f in frames.items()}, visible)
+    _, state_r2 = _split_score(features, {s: f.task_state for s, f in frames.items()}, every)
+    u_r2, v_r2 = (float("nan"), float("nan")) if uv is None else uv[1].tolist()
+    return ProbeScores(accuracy, view_r2.item(), u_r2, v_r2, state_r2.mean().item())
+
+
+def adapted_copy(
+    mae: MaskedAutoencoderViT, pixels: torch.Tensor, ttt: DictConfig, autocast: bool
+) -> MaskedAutoencoderViT:
+    """A copy of ``mae`` after ``ttt.rounds`` calls of a :class:`TTTHook` (every_k=1) on ``pixels``."""
+    adapted = copy.deepcopy(mae)
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(len(pixels)))
+    buffer.extend(TensorDict({"pixels": pixels}, [len(pixels)]))
+    hook = TTTHook(
+        adapted,
+        buffer,
+        every_k=1,
+        steps=ttt.steps,
+        batch_size=ttt.batch_size,
+        lr=ttt.lr,
+        optimizer=ttt.optimizer,
+        autocast=autocast,
+    )
+    for _ in range(ttt.rounds):
+        hook()
+    return adapted
+
+
+def run(cfg: DictConfig) -> dict[tuple[str, str], ProbeScores]:
+    """Collect frames, build the three encoders, probe each feature; print and return the table."""
+    if cfg.threads is not None:
+        torch.set_num_threads(int(cfg.threads))
+    fitting = frames_for(cfg, cfg.frames, seed=cfg.seed + 1)
+    is_val = fitting.env_index >= round(cfg.num_envs * (1 - VALIDATION_ENV_FRACTION))
+    frames = {
+        "fit": fitting.subset(~is_val),
+        "val": fitting.subset(is_val),
+        "test": frames_for(cfg, cfg.test_frames, seed=cfg.seed + 2),
+    }
+    enc = cfg.encoder
+    packaged = build_mae(enc.name, enc.checkpoint, img_size=cfg.image_size)
+    torch.manual_seed(cfg.seed)
+    encoders = {
+        f"{enc.checkpoint}": packaged,
+        "random init": build_mae(enc.name, None, img_size=cfg.image_size),
+        f"{enc.checkpoint} + {cfg.ttt.rounds} TTT rounds": adapted_copy(
+            packaged, fitting.pixels, cfg.ttt, cfg.autocast
+        ),
+    }
+    table = {}
+    for name, mae in encoders.items():
+        feats = {split: encoder_features(mae.encoder, f.pixels, autocast=cfg.autocast) for split, f in frames.items()}
+        for feature in FEATURES:
+            table[name, feature] = probe_scores({s: v[feature] for s, v in feats.items()}, frames)
+    print_table(table, frames["test"], cfg)
+    return table
+
+
+def print_table(table: dict[tuple[str, str], ProbeScores], test: ProbeFrames, cfg: DictConfig) -> None:
+    share = test.in_view.mean().item()
+    print(
+        f"{cfg.task.name}, {cfg.image_size} px: {len(test)} test frames, goal in view in {share:.0%} "
+        f"(majority-class accuracy {max(share, 1 - share):.2f}); R^2 on the test frames"
+    )
+    print("| encoder | feature | in view: accuracy | in view: R^2 | goal u: R^2 | goal v: R^2 | task state: R^2 |")
+    print("|---|---|---|---|---|---|---|")
+    for (name, feature), s in table.items():
+        print(
+            f"| {name} | {feature} | {s.in_view_accuracy:.2f} | {s.in_view_r2:.2f} | {s.u_r2:.2f} | {s.v_r2:.2f} "
+            f"| {s.task_state_r2:.2f} |"
+        )
+
+
+@hydra.main(config_path=str(config_dir()), config_name="probe", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    run(cfg)
+
+
+if __name__ == "__main__":
+    main()

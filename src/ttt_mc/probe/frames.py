@@ -1,0 +1,109 @@
+"""Held-out wrist frames with what a policy must read from them: is the goal in view, where, and the task state.
+
+The goal's image position comes from the camera itself: each frame's state row is loaded into a private
+``MjData`` (as the renderer does), the wrist camera's pose and ``fovy`` give a pinhole projection, and the
+goal counts as in view when its centre projects inside the image from in front of the camera. Actions mix
+the scripted reaching controller with uniform random ones, per env and step, so that the hand both wanders
+and homes in on the goal: the goal is in view in a fair share of frames, at many positions.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import torch
+
+from ttt_mc.envs.pixmc_env import PixMCEnv
+from ttt_mc.envs.scripted import ScriptedController
+from ttt_mc.envs.sim import load_render_state
+
+
+@dataclass
+class ProbeFrames:
+    """uint8 ``pixels`` (N, 3, H, W) and float targets: ``in_view`` (N, 1), ``goal_uv`` (N, 2) in image widths
+    (0..1 inside the image, meaningful where in view), ``task_state`` (N, S); ``env_index`` (N,) says which env
+    produced each frame (to split by env, since one env's frames are correlated)."""
+
+    pixels: torch.Tensor
+    in_view: torch.Tensor
+    goal_uv: torch.Tensor
+    task_state: torch.Tensor
+    env_index: torch.Tensor
+
+    def __len__(self) -> int:
+        return len(self.pixels)
+
+    def subset(self, mask: torch.Tensor) -> ProbeFrames:
+        return ProbeFrames(*(getattr(self, f)[mask] for f in self.__dataclass_fields__))
+
+
+def camera_projection(
+    model: mujoco.MjModel, camera: str, state_rows: np.ndarray, points: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pinhole projection of one world point per state row into ``camera``'s square image.
+
+    Returns ``uv`` (N, 2) in image widths (u to the right, v down, (0.5, 0.5) the centre) and ``in_view``
+    (N,) bool: in front of the camera and inside the image. MuJoCo cameras look along their local -z with +y up.
+    """
+    cam = model.camera(camera).id
+    data = mujoco.MjData(model)
+    focal = 0.5 / math.tan(math.radians(model.cam_fovy[cam]) / 2)  # in image widths (square pixels)
+    uv = np.zeros((len(state_rows), 2))
+    in_front = np.zeros(len(state_rows), dtype=bool)
+    for i, (row, point) in enumerate(zip(state_rows, points, strict=True)):
+        load_render_state(model, data, row)
+        x, y, z = data.cam_xmat[cam].reshape(3, 3).T @ (point - data.cam_xpos[cam])
+        in_front[i] = z < 0
+        depth = max(-z, 1e-9)
+        uv[i] = (0.5 + focal * x / depth, 0.5 - focal * y / depth)
+    inside = np.all((uv >= 0.0) & (uv < 1.0), axis=1)
+    return uv, in_front & inside
+
+
+def collect_probe_frames(
+    env: PixMCEnv,
+    count: int,
+    scripted_prob: float = 0.5,
+    every: int = 4,
+    goal_body: str = "goal",
+    seed: int = 0,
+) -> ProbeFrames:
+    """``count`` frames from ``env``, one every ``every`` steps per env; actions scripted with ``scripted_prob``.
+
+    ``goal_body`` names the body whose position is projected (the reach tasks' goal sphere).
+    """
+    if not 0.0 <= scripted_prob <= 1.0:
+        raise ValueError(f"scripted_prob must be in [0, 1], got {scripted_prob}")
+    if count <= 0 or every <= 0:
+        raise ValueError(f"count and every must be positive, got {count} and {every}")
+    if mujoco.mj_name2id(env.model, mujoco.mjtObj.mjOBJ_BODY, goal_body) < 0:
+        raise ValueError(f"task {env.task.name!r} has no body {goal_body!r} to probe for")
+    rng = np.random.default_rng(seed)
+    controller = ScriptedController(env)
+    task_dims = slice(2 * env.robot.num_dofs, None)
+    parts: dict[str, list] = {"pixels": [], "uv": [], "in_view": [], "task_state": [], "env_index": []}
+    td = env.reset()
+    step = 0
+    while sum(len(p) for p in parts["pixels"]) < count:
+        if step % every == 0:
+            uv, in_view = camera_projection(
+                env.model, env.robot.camera, env.sim.render_state(), env.sim.body_pos(goal_body)
+            )
+            parts["pixels"].append(td["pixels"].clone())
+            parts["uv"].append(torch.as_tensor(uv, dtype=torch.float32))
+            parts["in_view"].append(torch.as_tensor(in_view, dtype=torch.float32).unsqueeze(1))
+            parts["task_state"].append(td["state"][:, task_dims].clone())
+            parts["env_index"].append(torch.arange(env.num_envs))
+        controller(td)
+        random_envs = torch.as_tensor(rng.random(env.num_envs) >= scripted_prob)
+        noise = torch.as_tensor(rng.uniform(-1.0, 1.0, td["action"].shape), dtype=td["action"].dtype)
+        td["action"] = torch.where(random_envs.unsqueeze(1), noise, td["action"])
+        stepped, td = env.step_and_maybe_reset(td)
+        done = stepped["next", "done"].reshape(-1).cpu().numpy()
+        if done.any():
+            controller.reset(np.flatnonzero(done).tolist())
+        step += 1
+    return ProbeFrames(*(torch.cat(parts[k])[:count] for k in ("pixels", "in_view", "uv", "task_state", "env_index")))

@@ -1,0 +1,112 @@
+"""Representation probe: ridge read-outs, the camera projection, probe frames and the CLI, on tiny inputs."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+from ttt_mc._paths import config_dir
+from ttt_mc.envs import make_env
+from ttt_mc.envs.sim import load_render_state
+from ttt_mc.probe import camera_projection, collect_probe_frames, fit_ridge, r2_score
+from ttt_mc.probe.__main__ import run
+
+
+def planted(n, dim=40, targets=2, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    x = torch.randn(n, dim, generator=g) * torch.linspace(0.1, 3.0, dim)  # unevenly scaled features
+    w = torch.randn(dim, targets, generator=g)
+    return x, x @ w + 0.1 * torch.randn(n, targets, generator=g), torch.randn(n, targets, generator=g)
+
+
+def test_ridge_recovers_a_planted_linear_signal_and_not_noise():
+    x, signal, noise = planted(700)
+    fit, val, test = slice(0, 400), slice(400, 550), slice(550, 700)
+    probe = fit_ridge(x[fit], signal[fit], x[val], signal[val])
+    assert (r2_score(probe.predict(x[test]), signal[test]) > 0.99).all()
+    assert probe.alpha < 1.0
+    on_noise = fit_ridge(x[fit], noise[fit], x[val], noise[val])
+    assert (r2_score(on_noise.predict(x[test]), noise[test]) < 0.05).all()
+    assert on_noise.alpha > probe.alpha  # validation asks for a stronger penalty when there is nothing to find
+
+
+def test_r2_score_and_ridge_input_errors():
+    y = torch.tensor([[1.0, 2.0], [2.0, 0.0], [3.0, 4.0]])
+    assert torch.allclose(r2_score(y, y), torch.ones(2, dtype=torch.float64))
+    assert torch.allclose(r2_score(y.mean(0).expand(3, 2), y), torch.zeros(2, dtype=torch.float64))
+    with pytest.raises(ValueError, match="at least 2 fitting and 2 validation samples, got 1, 3"):
+        fit_ridge(y[:1], y[:1], y, y)
+    with pytest.raises(ValueError, match=r"targets must be \(N, K\)"):
+        fit_ridge(y, y[:, 0], y, y[:, 0])
+
+
+def test_camera_projection_centre_edges_and_behind():
+    env = make_env("franka_reach", num_envs=1, pixels=False, seed=0)
+    try:
+        model, camera, row = env.model, env.robot.camera, env.sim.render_state()[0]
+        data = mujoco.MjData(model)
+        load_render_state(model, data, row)
+        cam = model.camera(camera).id
+        pos, axes = data.cam_xpos[cam].copy(), data.cam_xmat[cam].reshape(3, 3).copy()
+        half_width = 0.5 * math.tan(math.radians(model.cam_fovy[cam]) / 2)  # at 0.5 m in front
+        ahead = pos - 0.5 * axes[:, 2]
+        points = np.stack(
+            [
+                ahead,  # centre
+                ahead + 0.8 * half_width * axes[:, 0] + 0.8 * half_width * axes[:, 1],  # right, up: inside
+                ahead + 1.2 * half_width * axes[:, 0],  # right of the image
+                pos + 0.5 * axes[:, 2],  # behind the camera
+            ]
+        )
+        uv, in_view = camera_projection(model, camera, np.repeat(row[None], 4, 0), points)
+    finally:
+        env.close()
+    np.testing.assert_allclose(uv[0], [0.5, 0.5], atol=1e-9)
+    np.testing.assert_allclose(uv[1], [0.9, 0.1], atol=1e-9)
+    assert uv[2, 0] > 1.0
+    assert in_view.tolist() == [True, True, False, False]
+
+
+def test_probe_frames_say_where_the_green_goal_is():
+    env = make_env("franka_reach", num_envs=4, image_size=32, seed=3, episode_length=40)
+    try:
+        frames = collect_probe_frames(env, 96, scripted_prob=1.0, every=2, seed=0)
+    finally:
+        env.close()
+    assert frames.pixels.shape == (96, 3, 32, 32) and frames.pixels.dtype == torch.uint8
+    assert frames.task_state.shape == (96, 9) and set(frames.in_view.unique().tolist()) <= {0.0, 1.0}
+    assert sorted(frames.env_index.unique().tolist()) == [0, 1, 2, 3]
+    visible = frames.in_view[:, 0] > 0.5
+    assert visible.sum() >= 8  # the scripted reach brings the goal into view
+    u, v = (frames.goal_uv[visible] * 32).long().clamp(0, 31).T
+    rgb = frames.pixels[visible][torch.arange(len(u)), :, v, u].int()  # the pixel the goal centre projects to
+    greenish = (rgb[:, 1] > rgb[:, 0] + 20) & (rgb[:, 1] > rgb[:, 2] + 20)
+    assert greenish.float().mean() > 0.8
+    with pytest.raises(ValueError, match="no body 'nothing'"):
+        collect_probe_frames(make_env("franka_reach", num_envs=1, pixels=False), 4, goal_body="nothing")
+
+
+def test_probe_cli_prints_a_row_per_encoder_and_feature(capsys):
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        cfg = compose(
+            "probe",
+            overrides=[
+                "image_size=32",
+                "num_envs=8",
+                "frames=128",
+                "test_frames=64",
+                "episode_length=40",
+                "every=2",
+                "ttt.rounds=1",
+                "ttt.steps=1",
+                "ttt.batch_size=8",
+            ],
+        )
+    table = run(cfg)
+    assert [key[1] for key in table] == ["cls", "mean_patch"] * 3
+    assert all(0.0 <= s.in_view_accuracy <= 1.0 and math.isfinite(s.task_state_r2) for s in table.values())
+    out = capsys.readouterr().out
+    assert "| builtin + 1 TTT rounds | mean_patch |" in out and "goal in view in" in out
