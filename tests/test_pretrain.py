@@ -252,3 +252,6 @@ def test_visualize_cli_writes_builtin_reconstructions(tmp_path):
     main(["--img-size", "32", "--num-images", "2", "--out", str(out)])
     with Image.open(out) as im:
         assert im.format == "PNG" and im.size[1] > 100
+    main(["--img-size", "32", "--num-images", "3", "--heldout", "--out", str(tmp_path / "heldout.png")])
+    with Image.open(tmp_path / "heldout.png") as im:
+        assert im.size[1] > Image.open(out).size[1]  # three rows, not two

@@ -18,9 +18,9 @@ from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from ttt_mc.envs import make_env
-from ttt_mc.models import MaskedAutoencoderViT, build_mae, normalize_pixels
+from ttt_mc.models import build_mae
 from ttt_mc.pretrain.data import center_crops, load_image_pool
-from ttt_mc.pretrain.reconstruction import reconstruction_grid
+from ttt_mc.pretrain.reconstruction import masked_loss, reconstruction_grid
 from ttt_mc.training.builders import random_action_frames
 from ttt_mc.ttt import TTTHook
 
@@ -34,16 +34,6 @@ def wrist_frames(task: str, count: int, image_size: int, seed: int, num_envs: in
         return random_action_frames(env, count)
     finally:
         env.close()
-
-
-@torch.no_grad()
-def masked_loss(mae: MaskedAutoencoderViT, frames: torch.Tensor, mask_ratio: float = 0.75, seed: int = 0) -> float:
-    """Mean masked-reconstruction loss, with masks fixed by ``seed`` so that two encoders are compared alike."""
-    mae.eval()
-    with torch.random.fork_rng():
-        torch.manual_seed(seed)
-        loss, _, _ = mae(normalize_pixels(frames), mask_ratio)
-    return loss.item()
 
 
 def main(argv: list[str] | None = None) -> dict[str, float]:
