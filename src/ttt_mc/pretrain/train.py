@@ -118,8 +118,13 @@ def param_groups(model: torch.nn.Module, weight_decay: float) -> list[dict]:
 
 
 def set_image_size(mae: MaskedAutoencoderViT, img_size: int, reference_grid: int) -> None:
-    """Make ``mae`` take ``img_size`` images, with sin-cos position embeddings in ``reference_grid`` coordinates."""
+    """Make ``mae`` take ``img_size`` images, with sin-cos position embeddings in ``reference_grid`` coordinates.
+
+    A no-op at the size it already takes, so a model's own (e.g. loaded) embeddings are never rewritten there.
+    """
     enc = mae.encoder
+    if img_size == enc.img_size:
+        return
     if img_size % enc.patch_size:
         raise ValueError(f"img_size {img_size} is not divisible by patch size {enc.patch_size}")
     grid = img_size // enc.patch_size
@@ -184,8 +189,7 @@ def pretrain(
         for group in optimizer.param_groups:
             group["lr"] = lr_at(step, settings)
         size = settings.img_size_at(step, reference_size)
-        if size != mae.encoder.img_size:
-            set_image_size(mae, size, reference_grid)
+        set_image_size(mae, size, reference_grid)
         pixels = sample_batch(pool, settings.batch_size, size, data_rng, settings.crop_scale, settings.crop_ratio)
         result.losses.append(train_step(mae, optimizer, pixels.to(device), settings.mask_ratio, settings.bf16))
         done = step + 1

@@ -28,7 +28,7 @@ from ttt_mc.probe.ridge import RidgeProbe, fit_ridge, r2_score
 from ttt_mc.ttt import TTTHook
 
 VALIDATION_ENV_FRACTION = 0.25  # the last quarter of the fitting envs choose the ridge penalty
-MIN_IN_VIEW = 8  # fewer in-view frames than this in a split: no (u, v) score
+MIN_FRAMES = 8  # fewer selected frames than this in a split: no score
 
 
 @dataclass
@@ -55,8 +55,11 @@ def frames_for(cfg: DictConfig, count: int, seed: int) -> ProbeFrames:
 def _split_score(
     x: dict[str, torch.Tensor], y: dict[str, torch.Tensor], masks: dict[str, torch.Tensor]
 ) -> tuple[RidgeProbe, torch.Tensor] | None:
-    """Fit on masks["fit"], choose the penalty on masks["val"], return R^2 per column on the test split."""
-    if any(int(m.sum()) < MIN_IN_VIEW for m in masks.values()):
+    """Fit on masks["fit"], choose the penalty on masks["val"]: (probe, R^2 per column on masks["test"]).
+
+    None when a split has fewer than ``MIN_FRAMES`` selected frames (e.g. the goal is rarely in view).
+    """
+    if any(int(m.sum()) < MIN_FRAMES for m in masks.values()):
         return None
     probe = fit_ridge(x["fit"][masks["fit"]], y["fit"][masks["fit"]], x["val"][masks["val"]], y["val"][masks["val"]])
     return probe, r2_score(probe.predict(x["test"][masks["test"]]), y["test"][masks["test"]])
@@ -99,6 +102,10 @@ def adapted_copy(
 
 def run(cfg: DictConfig) -> dict[tuple[str, str], ProbeScores]:
     """Collect frames, build the three encoders, probe each feature; print and return the table."""
+    if cfg.frames < 4 * MIN_FRAMES or cfg.test_frames < MIN_FRAMES:
+        raise ValueError(
+            f"need frames >= {4 * MIN_FRAMES} and test_frames >= {MIN_FRAMES}, got {cfg.frames}, {cfg.test_frames}"
+        )
     if cfg.threads is not None:
         torch.set_num_threads(int(cfg.threads))
     fitting = frames_for(cfg, cfg.frames, seed=cfg.seed + 1)
