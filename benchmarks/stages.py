@@ -9,34 +9,36 @@ Shared by ``oracle_throughput.py`` and ``throughput.py``.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import tempfile
+import time
+from collections import defaultdict
+from collections.abc import Callable, Iterator
 
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # as the CLI does: idle torch threads sleep, not spin
+import numpy as np
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import DictConfig
+from tensordict import TensorDict
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
 
-import contextlib  # noqa: E402
-import tempfile  # noqa: E402
-import time  # noqa: E402
-from collections import defaultdict  # noqa: E402
-from collections.abc import Callable, Iterator  # noqa: E402
-
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-from hydra import compose, initialize_config_dir  # noqa: E402
-from omegaconf import DictConfig  # noqa: E402
-from tensordict import TensorDict  # noqa: E402
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer  # noqa: E402
-from torchrl.objectives import ClipPPOLoss  # noqa: E402
-from torchrl.objectives.value import GAE  # noqa: E402
-
-from ttt_mc._paths import config_dir  # noqa: E402
-from ttt_mc.envs.pixmc_env import PixMCEnv  # noqa: E402
-from ttt_mc.envs.render import LocalRenderer, RenderPool  # noqa: E402
-from ttt_mc.envs.sim import BatchSim  # noqa: E402
-from ttt_mc.models.policy import FrozenFeatureExtractor, GaussianActorHead  # noqa: E402
-from ttt_mc.training import ppo, train  # noqa: E402
-from ttt_mc.training.builders import build_env, build_loss, build_mae_for, build_policy  # noqa: E402
-from ttt_mc.training.config import ttt_steps_per_round  # noqa: E402
-from ttt_mc.ttt import TTTHook  # noqa: E402
+from ttt_mc._paths import config_dir
+from ttt_mc.envs.pixmc_env import PixMCEnv
+from ttt_mc.envs.render import LocalRenderer, RenderPool
+from ttt_mc.envs.sim import BatchSim
+from ttt_mc.models.policy import FrozenFeatureExtractor, GaussianActorHead
+from ttt_mc.training import ppo, train
+from ttt_mc.training.config import ttt_steps_per_round
+from ttt_mc.training.from_config import (
+    env_from_config,
+    loss_from_config,
+    mae_from_config,
+    policy_from_config,
+)
+from ttt_mc.ttt import TTTHook
 
 STAGES = ("render", "physics", "env (reward, obs)", "encoder", "policy", "PPO update", "TTT", "everything else")
 TIMED = (
@@ -145,12 +147,12 @@ def physics_alone(env: PixMCEnv, steps: int) -> float:
 def stages_alone(cfg: DictConfig) -> dict[str, float]:
     """Each stage of one iteration measured on its own, at the sizes of ``cfg`` (seconds per iteration)."""
     horizon, updates = cfg.scale.horizon, cfg.ppo.epochs * cfg.ppo.minibatches
-    mae = build_mae_for(cfg) if cfg.method.pixels else None
-    env = build_env(cfg)
+    mae, _ = mae_from_config(cfg, torch.device("cpu"))
+    env = env_from_config(cfg, num_envs=cfg.scale.num_envs, seed=cfg.seed)
     try:
         base = env.base_env
-        policy = build_policy(cfg, env, torch.device("cpu"), mae)
-        loss_module, _ = build_loss(cfg, policy)
+        policy = policy_from_config(cfg, env, mae, torch.device("cpu"))
+        loss_module, _ = loss_from_config(cfg, policy)
         td = env.reset()
         alone = {"physics": physics_alone(base, horizon)}
         if base._renderer is not None:
@@ -171,7 +173,7 @@ def stages_alone(cfg: DictConfig) -> dict[str, float]:
                 batch_size=[minibatch_size],
             )
         )
-        optimizer = torch.optim.Adam(loss_module.parameters(), lr=1e-4)
+        optimizer = torch.optim.Adam(loss_module.parameters(), lr=1e-4, fused=True)  # as the loop's
 
         def ppo_step() -> None:
             losses = loss_module(minibatch)
@@ -198,7 +200,7 @@ def ttt_round_alone(cfg: DictConfig, mae, pixels: torch.Tensor) -> float:
         mae,
         buffer,
         every_k=1,
-        steps=ttt_steps_per_round(cfg),
+        steps=ttt_steps_per_round(ttt.steps, frames, ttt.batch_size),
         batch_size=ttt.batch_size,
         mask_ratio=ttt.mask_ratio,
         optimizer=ttt.optimizer,

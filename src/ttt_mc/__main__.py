@@ -13,21 +13,18 @@ from __future__ import annotations
 
 import os
 import sys
+from pathlib import Path
 
-# torch's OpenMP threads spin while they wait for work; beside the render worker processes on the same cores they
-# must sleep instead. OpenMP reads this once, when torch loads it, so the CLI sets it before anything imports torch.
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+import hydra
+from hydra import compose, initialize_config_dir
+from hydra.core.hydra_config import HydraConfig
+from hydra.errors import HydraException, MissingConfigException
+from hydra.types import RunMode
+from omegaconf import DictConfig, OmegaConf
 
-import hydra  # noqa: E402
-from hydra import compose, initialize_config_dir  # noqa: E402
-from hydra.core.hydra_config import HydraConfig  # noqa: E402
-from hydra.errors import HydraException, MissingConfigException  # noqa: E402
-from hydra.types import RunMode  # noqa: E402
-from omegaconf import DictConfig, OmegaConf  # noqa: E402
-
-from ttt_mc._paths import config_dir  # noqa: E402
-from ttt_mc.errors import ConfigError, UserError  # noqa: E402
-from ttt_mc.experiments.runner import prepare_sweep_run  # noqa: E402  (also registers the sweep resolvers)
+from ttt_mc._paths import config_dir
+from ttt_mc.errors import ConfigError, UserError
+from ttt_mc.experiments.runner import prepare_sweep_run  # also registers the sweep resolvers
 
 USER_ERROR_STATUS = 2
 
@@ -123,8 +120,36 @@ def train_app(cfg: DictConfig) -> None:
     )
 
 
+def renders_in_workers(arguments: list[str]) -> bool:
+    """Whether the run renders in worker processes (pixels, ``scale.num_workers`` != 1), read without torch.
+
+    Grids and flags (``-m``, ``--help``) count as rendering; so does a command line that does not compose (the
+    validation that follows reports it).
+    """
+    if any(argument.startswith("-") for argument in arguments):
+        return True
+    try:
+        with initialize_config_dir(str(config_dir()), version_base=None):
+            cfg = compose("config", overrides=[a for a in arguments if not a.lstrip("+~").startswith("hydra.")])
+        if cfg.resume:
+            cfg = OmegaConf.load(Path(cfg.resume) / "config.yaml")
+        return bool(cfg.method.pixels) and cfg.scale.num_workers != 1
+    except Exception:  # noqa: BLE001 - any failure here is reported by check_command_line
+        return True
+
+
+def set_omp_wait_policy(arguments: list[str]) -> None:
+    """Beside render worker processes, torch's idle OpenMP threads must sleep (``OMP_WAIT_POLICY=PASSIVE``), or
+    they spin on the cores the workers draw on; without workers (the oracle) the default short spin keeps the PPO
+    update's many small kernels ~30 % faster. OpenMP reads this once, when torch loads, so it is set first."""
+    if renders_in_workers(arguments):
+        os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+
 def main() -> None:
-    """The CLI: register the run-folder resolver, check the command line, then run the Hydra app."""
+    """The CLI: set the OpenMP wait policy, register the run-folder resolver, check the command line, then run the
+    Hydra app."""
+    set_omp_wait_policy(sys.argv[1:])
     OmegaConf.register_new_resolver("resume_or", resume_or, replace=True)
     try:
         check_command_line(sys.argv[1:])

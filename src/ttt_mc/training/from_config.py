@@ -1,7 +1,7 @@
-"""A run's config read into the explicit arguments of the builders: the env, the MAE and the policy.
+"""A run's config read into the explicit arguments of the builders: the env, the MAE, the policy and the loss.
 
-Training (``ppo.build_training``) and evaluation (``ttt_mc.evaluation``) rebuild a run the same way through
-these three functions, so a config key is mapped to a builder argument in one place only.
+Training (``ppo.build_training``), evaluation (``ttt_mc.evaluation``) and the benchmarks rebuild a run the same
+way through these functions, so a config key is mapped to a builder argument in one place only.
 """
 
 from __future__ import annotations
@@ -9,9 +9,11 @@ from __future__ import annotations
 import torch
 from omegaconf import DictConfig
 from torchrl.envs import EnvBase, TransformedEnv
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
 
 from ttt_mc.models import CheckpointInfo, MaskedAutoencoderViT
-from ttt_mc.training.builders import PolicyModules, build_env, build_mae_for, build_policy, task_options
+from ttt_mc.training.builders import PolicyModules, build_env, build_loss, build_mae_for, build_policy, task_options
 from ttt_mc.training.config import resolve_device
 
 
@@ -52,4 +54,17 @@ def policy_from_config(
         init_log_std=ppo.init_log_std,
         autocast=cfg.autocast,
         device=device,
+    )
+
+
+def loss_from_config(cfg: DictConfig, policy: PolicyModules) -> tuple[ClipPPOLoss, GAE]:
+    """ClipPPOLoss and GAE with ``cfg.ppo``'s settings."""
+    ppo = cfg.ppo
+    return build_loss(
+        policy,
+        clip_epsilon=ppo.clip_epsilon,
+        entropy_coeff=ppo.entropy_coeff,
+        value_coeff=ppo.value_coeff,
+        gamma=ppo.gamma,
+        gae_lambda=ppo.gae_lambda,
     )

@@ -36,7 +36,6 @@ from ttt_mc.training.builders import (
     build_buffer,
     build_collector,
     build_logger,
-    build_loss,
     build_ttt_hook,
     warm_up_decoder_if_missing,
 )
@@ -47,7 +46,7 @@ from ttt_mc.training.config import (
     ttt_steps_per_round,
     validate_config,
 )
-from ttt_mc.training.from_config import env_from_config, mae_from_config, policy_from_config
+from ttt_mc.training.from_config import env_from_config, loss_from_config, mae_from_config, policy_from_config
 from ttt_mc.training.interrupt import StopOnSignal, TrainingInterrupted
 from ttt_mc.training.metrics import iteration_row, log_row, progress_postfix
 from ttt_mc.training.run_dir import RunDir
@@ -211,14 +210,7 @@ def build_training(cfg: DictConfig, device: torch.device, *, fresh: bool) -> Tra
             autocast=cfg.autocast,
         )
     policy = policy_from_config(cfg, env, mae, device)
-    loss_module, gae = build_loss(
-        policy,
-        clip_epsilon=ppo.clip_epsilon,
-        entropy_coeff=ppo.entropy_coeff,
-        value_coeff=ppo.value_coeff,
-        gamma=ppo.gamma,
-        gae_lambda=ppo.gae_lambda,
-    )
+    loss_module, gae = loss_from_config(cfg, policy)
     lr0 = cfg.task.lr_pixels if pixels else cfg.task.lr_state
     frames_per_batch = cfg.scale.num_envs * cfg.scale.horizon
     buffer = build_buffer(frames_per_batch, ppo.minibatches, device)
