@@ -14,9 +14,6 @@ line is ``ttt_over_mvp_wall_ratio=<number>`` (target <= 1.15; the original paper
 from __future__ import annotations
 
 import argparse
-import os
-
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # as the CLI does beside render workers (before torch loads)
 
 from stages import compose_config, load_note, print_stage_table, stages_alone, timed_run
 

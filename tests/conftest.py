@@ -6,7 +6,7 @@ import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # as the CLI: torch's idle threads sleep beside render workers
+os.environ.setdefault("GOMP_SPINCOUNT", "30000")  # as the CLI: torch's idle threads spin briefly, then sleep
 
 
 class TornFile:

@@ -138,15 +138,17 @@ def test_spinning_torch_threads_beside_render_workers_are_warned_about(monkeypat
         cfg = compose("config", overrides=["method=mvp", "scale.threads=2", "scale.num_workers=2"])
     before = torch.get_num_threads()
     try:
+        monkeypatch.delenv("GOMP_SPINCOUNT", raising=False)
         monkeypatch.setenv("OMP_WAIT_POLICY", "active")
-        with pytest.warns(UserWarning, match="OMP_WAIT_POLICY=PASSIVE"):
+        with pytest.warns(UserWarning, match="GOMP_SPINCOUNT=30000"):
             set_torch_threads(cfg.scale.threads, pixels=True, num_workers=cfg.scale.num_workers)
         assert torch.get_num_threads() == 2
-        monkeypatch.setenv("OMP_WAIT_POLICY", "PASSIVE")
         import warnings
 
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            set_torch_threads(cfg.scale.threads, pixels=True, num_workers=cfg.scale.num_workers)
+        for name, value in (("OMP_WAIT_POLICY", "PASSIVE"), ("GOMP_SPINCOUNT", "30000")):  # either bounds the spin
+            monkeypatch.setenv(name, value)
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                set_torch_threads(cfg.scale.threads, pixels=True, num_workers=cfg.scale.num_workers)
     finally:
         torch.set_num_threads(before)

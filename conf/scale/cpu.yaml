@@ -7,4 +7,4 @@ iterations: 120
 num_workers: 2        # render worker processes (auto: one per available core)
 physics_threads: 2    # MuJoCo threads stepping the batch while the render workers wait (auto: all cores)
 checkpoint_every: 10
-threads: 2            # torch threads; they sleep while the render workers draw (OMP_WAIT_POLICY=PASSIVE, set by the CLI)
+threads: 2            # torch threads: they spin briefly, then sleep, while the render workers draw (GOMP_SPINCOUNT, set by the CLI)

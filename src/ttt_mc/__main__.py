@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import os
 import sys
-from pathlib import Path
 
 import hydra
 from hydra import compose, initialize_config_dir
@@ -120,36 +119,18 @@ def train_app(cfg: DictConfig) -> None:
     )
 
 
-def renders_in_workers(arguments: list[str]) -> bool:
-    """Whether the run renders in worker processes (pixels, ``scale.num_workers`` != 1), read without torch.
-
-    Grids and flags (``-m``, ``--help``) count as rendering; so does a command line that does not compose (the
-    validation that follows reports it).
-    """
-    if any(argument.startswith("-") for argument in arguments):
-        return True
-    try:
-        with initialize_config_dir(str(config_dir()), version_base=None):
-            cfg = compose("config", overrides=[a for a in arguments if not a.lstrip("+~").startswith("hydra.")])
-        if cfg.resume:
-            cfg = OmegaConf.load(Path(cfg.resume) / "config.yaml")
-        return bool(cfg.method.pixels) and cfg.scale.num_workers != 1
-    except Exception:  # noqa: BLE001 - any failure here is reported by check_command_line
-        return True
-
-
-def set_omp_wait_policy(arguments: list[str]) -> None:
-    """Beside render worker processes, torch's idle OpenMP threads must sleep (``OMP_WAIT_POLICY=PASSIVE``), or
-    they spin on the cores the workers draw on; without workers (the oracle) the default short spin keeps the PPO
-    update's many small kernels ~30 % faster. OpenMP reads this once, when torch loads, so it is set first."""
-    if renders_in_workers(arguments):
-        os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+SPIN_COUNT = "30000"  # GOMP_SPINCOUNT: how long idle OpenMP threads spin before they sleep (libgomp's default 300000)
 
 
 def main() -> None:
-    """The CLI: set the OpenMP wait policy, register the run-folder resolver, check the command line, then run the
-    Hydra app."""
-    set_omp_wait_policy(sys.argv[1:])
+    """The CLI: bound the OpenMP spin, register the run-folder resolver, check the command line, then run the app.
+
+    torch's idle OpenMP threads spin before they sleep. Beside render worker processes a long spin takes the cores
+    the workers draw on, and no spin (``OMP_WAIT_POLICY=PASSIVE``) makes every small kernel wait for a wake-up;
+    a short spin is fastest for both the pixel and the state-only loop (benchmarks/README figures). libgomp reads
+    it once, when torch loads, so it is set before anything imports torch.
+    """
+    os.environ.setdefault("GOMP_SPINCOUNT", SPIN_COUNT)
     OmegaConf.register_new_resolver("resume_or", resume_or, replace=True)
     try:
         check_command_line(sys.argv[1:])

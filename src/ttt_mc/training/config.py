@@ -313,18 +313,19 @@ def ttt_steps_per_round(steps: int | str, frames_per_batch: int, batch_size: int
 def set_torch_threads(threads: int | None, *, pixels: bool, num_workers: int | str) -> None:
     """``scale.threads`` torch threads (null: torch's default); warns where they would spin against render workers.
 
-    OpenMP threads busy-wait between parallel regions unless ``OMP_WAIT_POLICY=PASSIVE`` was set before torch
-    loaded (``python -m ttt_mc`` sets it); on a small machine, spinning threads and render worker processes
-    take each other's cores and a pixel iteration takes many times longer.
+    Idle OpenMP threads busy-wait (libgomp: 300,000 spins) before they sleep, unless ``GOMP_SPINCOUNT`` bounds it
+    (``python -m ttt_mc`` sets 30,000) or ``OMP_WAIT_POLICY=PASSIVE``; both must be set before torch loads. On a
+    small machine, long-spinning threads and render worker processes take each other's cores.
     """
     if not threads:
         return
     torch.set_num_threads(int(threads))
-    passive = os.environ.get("OMP_WAIT_POLICY", "").upper() == "PASSIVE"
-    if int(threads) > 1 and pixels and num_workers != 1 and not passive:
+    bounded = "GOMP_SPINCOUNT" in os.environ or os.environ.get("OMP_WAIT_POLICY", "").upper() == "PASSIVE"
+    if int(threads) > 1 and pixels and num_workers != 1 and not bounded:
         warnings.warn(
-            f"scale.threads={threads} beside render workers without OMP_WAIT_POLICY=PASSIVE: torch's threads "
-            "will spin against the workers. Set OMP_WAIT_POLICY=PASSIVE before starting Python, or scale.threads=1",
+            f"scale.threads={threads} beside render workers with OpenMP's default spin: torch's threads will spin "
+            "against the workers. Set GOMP_SPINCOUNT=30000 before starting Python (python -m ttt_mc does), or "
+            "scale.threads=1",
             stacklevel=2,
         )
 
