@@ -9,12 +9,15 @@ Shared by ``oracle_throughput.py`` and ``throughput.py``.
 
 from __future__ import annotations
 
-import contextlib
 import os
-import tempfile
-import time
-from collections import defaultdict
-from collections.abc import Callable, Iterator
+
+os.environ.setdefault("GOMP_SPINCOUNT", "30000")  # as python -m ttt_mc does, before torch loads
+
+import contextlib  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from collections import defaultdict  # noqa: E402
+from collections.abc import Callable, Iterator  # noqa: E402
 
 import numpy as np
 import torch
