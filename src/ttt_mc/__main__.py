@@ -127,7 +127,7 @@ def main() -> None:
 
     torch's idle OpenMP threads spin before they sleep. Beside render worker processes a long spin takes the cores
     the workers draw on, and no spin (``OMP_WAIT_POLICY=PASSIVE``) makes every small kernel wait for a wake-up;
-    a short spin is fastest for both the pixel and the state-only loop (benchmarks/README figures). libgomp reads
+    a short spin is fastest for both the pixel and the state-only loop (README, "Measured here"). libgomp reads
     it once, when torch loads, so it is set before anything imports torch.
     """
     os.environ.setdefault("GOMP_SPINCOUNT", SPIN_COUNT)
