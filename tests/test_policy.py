@@ -5,7 +5,7 @@ import math
 import pytest
 import torch
 
-from ttt_mc.models import build_encoder, normalize_pixels
+from ttt_mc.models import build_encoder, encoder_autocast, normalize_pixels
 from ttt_mc.models.policy import FrozenFeatureExtractor, GaussianActorHead, ImageProjector, JointEmbedder, mlp
 from ttt_mc.models.precision import bf16_supported
 
@@ -35,6 +35,29 @@ def test_bf16_autocast_features_stay_close_to_fp32():
     assert mixed.dtype == torch.float32
     assert not torch.equal(mixed, fp32), "autocast ran the encoder in bf16"
     assert (mixed - fp32).abs().max() < 0.1 * fp32.abs().max()
+
+
+@pytest.mark.skipif(not bf16_supported("cpu"), reason="no fast bf16 on this CPU: autocast stays off")
+def test_bf16_weight_copy_gives_the_plain_autocast_features_and_follows_encoder_updates():
+    encoder = tiny_encoder()
+    extractor = FrozenFeatureExtractor(encoder, autocast=True)
+    pixels = torch.randint(0, 256, (4, 3, 32, 32), dtype=torch.uint8)
+
+    def plain_autocast() -> torch.Tensor:
+        with torch.no_grad(), encoder_autocast("cpu"):
+            return encoder.forward_features(normalize_pixels(pixels)).float()
+
+    before = extractor(pixels)
+    assert torch.equal(before, plain_autocast())
+    assert set(extractor.state_dict()) == {f"encoder.{key}" for key in encoder.state_dict()}
+    optimizer = torch.optim.SGD(encoder.parameters(), lr=0.1)  # a TTT step changes the encoder in place
+    encoder(normalize_pixels(pixels)).square().sum().backward()
+    optimizer.step()
+    after = extractor(pixels)
+    assert not torch.equal(after, before)
+    assert torch.equal(after, plain_autocast())
+    encoder.load_state_dict(tiny_encoder().state_dict())  # so does loading a checkpoint
+    assert torch.equal(extractor(pixels), before)
 
 
 def test_projector_norm_is_a_trainable_copy_not_the_encoder_norm():

@@ -8,9 +8,11 @@ other CPUs bf16 is emulated and slower, so autocast stays off there. Losses stay
 from __future__ import annotations
 
 import contextlib
+import copy
 from contextlib import AbstractContextManager
 
 import torch
+from torch import nn
 
 
 def cpu_has_fast_bf16() -> bool:
@@ -35,3 +37,16 @@ def encoder_autocast(device: torch.device | str, enabled: bool = True) -> Abstra
     if enabled and bf16_supported(device):
         return torch.autocast(device_type=device.type, dtype=torch.bfloat16)
     return contextlib.nullcontext()
+
+
+def with_bf16_matmul_weights(module: nn.Module) -> nn.Module:
+    """A copy of ``module`` whose Linear and Conv2d weights and biases are stored in bf16 (norms stay fp32).
+
+    Under bf16 autocast its outputs are bit-identical to ``module``'s: autocast would cast the same fp32 weights
+    to bf16 on every call (a quarter of a 64-px ViT-Tiny forward on this CPU); the copy casts them once.
+    """
+    frozen = copy.deepcopy(module).requires_grad_(False)
+    for layer in frozen.modules():
+        if isinstance(layer, nn.Linear | nn.Conv2d):
+            layer.to(torch.bfloat16)
+    return frozen

@@ -10,6 +10,7 @@ evaluation on a separate env -> metrics row, checkpoint (:class:`TrainState`). T
 
 from __future__ import annotations
 
+import gc
 import math
 import random
 from collections.abc import Callable, Iterator
@@ -333,6 +334,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
                 if stop.received or last or state.iteration % cfg.scale.checkpoint_every == 0:
                     run.save_checkpoint(state.state_dict())
                     run.save_curves(state.rows, f"{cfg.task.name} / {cfg.method.name}")
+                    gc.collect()  # reference cycles (plots, evaluation rollouts) outlive gen 0: free them here
                 if stop.received:
                     raise TrainingInterrupted(stop.received, state.iteration, str(run.checkpoint))
     finally:
