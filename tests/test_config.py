@@ -250,6 +250,21 @@ def test_resume_folders_that_cannot_be_continued(tmp_path):
     assert validate_config(composed(f"resume={same}", "scale.iterations=5")).scale.iterations == 5
 
 
+def test_a_run_saved_before_a_setting_existed_resumes_with_its_default(tmp_path):
+    from ttt_mc.__main__ import compose_command_line
+
+    old = tmp_path / "old"
+    fake_run(old, "task=franka_cabinet", "ppo.embed_dim=64")
+    saved = OmegaConf.load(old / "config.yaml")
+    del saved.ppo["shared_embedding"]  # a run folder written before ppo.shared_embedding was added
+    OmegaConf.save(saved, old / "config.yaml")
+    cfg = compose_command_line([f"resume={old}"])
+    assert cfg.ppo.shared_embedding is True and cfg.ppo.embed_dim == 64
+    assert cfg.task.name == "franka_cabinet"
+    assert set(cfg.task.reward_scales) == set(saved.task.reward_scales)  # the run's task, not the default's
+    validate_config(cfg)
+
+
 # ---- sizes that cannot fit in memory ----
 
 

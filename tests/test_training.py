@@ -183,3 +183,31 @@ def test_task_variant_overrides_reach_the_scene(task):
     ) as env:
         bodies = {env.base_env.model.body(i).name for i in range(env.base_env.model.nbody)}
     assert any("distractor" in name for name in bodies), sorted(bodies)
+
+
+@pytest.mark.parametrize("shared", [True, False])
+def test_the_value_loss_trains_the_embedding_only_when_it_is_shared(shared):
+    from ttt_mc.training.from_config import env_from_config, loss_from_config, policy_from_config
+
+    cfg = tiny_cfg("mvp", f"ppo.shared_embedding={str(shared).lower()}")
+    env = env_from_config(cfg, num_envs=2, seed=0)
+    try:
+        policy = policy_from_config(cfg, env, builtin_mae(), torch.device("cpu"))
+        loss, gae = loss_from_config(cfg, policy)
+        collector = builders.build_collector(env, policy.rollout_policy, frames_per_batch=8, device="cpu")
+        batch = next(iter(collector))
+        batch = ppo_module.compute_advantages(batch, gae, policy.feature_extractor, timeout_is_terminal=True)
+        loss(batch.reshape(-1))["loss_critic"].backward()
+    finally:
+        collector.shutdown()
+    actor = {id(p): name for name, p in policy.actor.named_parameters()}
+    critic = {id(p): name for name, p in policy.critic.named_parameters()}
+    shared_params = actor.keys() & critic.keys()
+    assert bool(shared_params) == shared
+    trained_by_value = {
+        actor[id(p)] for p in policy.actor.parameters() if p.grad is not None and p.grad.abs().sum() > 0
+    }
+    if shared:  # the image projection and joint embedding
+        assert trained_by_value == {actor[i] for i in shared_params} and len(trained_by_value) == 4 + 2
+    else:
+        assert not trained_by_value

@@ -26,6 +26,7 @@ from ttt_mc.errors import ConfigError, UserError
 from ttt_mc.experiments.runner import prepare_sweep_run  # also registers the sweep resolvers
 
 USER_ERROR_STATUS = 2
+RUN_GROUPS = ("task", "method", "encoder")  # a resumed run keeps its saved choice of these, whole
 
 
 def resume_or(resume: str | None, default: str) -> str:
@@ -34,7 +35,11 @@ def resume_or(resume: str | None, default: str) -> str:
 
 
 def resumed_config(cfg: DictConfig, overrides: list[str]) -> DictConfig:
-    """The saved config of ``cfg.resume`` with the command line's dotted overrides applied."""
+    """The saved config of ``cfg.resume`` with the command line's dotted overrides applied.
+
+    A setting added to ttt_mc after the run was saved (outside the task, method and encoder groups, which the
+    run's own choice decides) takes its default from ``cfg``, the behaviour the run had, so older run folders
+    stay resumable."""
     from ttt_mc.training.config import saved_run_config
 
     saved = saved_run_config(cfg.resume)
@@ -50,7 +55,8 @@ def resumed_config(cfg: DictConfig, overrides: list[str]) -> DictConfig:
                 )
             continue
         dotted.append(f"{key}={value}")
-    merged = OmegaConf.merge(saved, OmegaConf.from_dotlist(dotted))
+    defaults = OmegaConf.masked_copy(cfg, [key for key in cfg if key not in RUN_GROUPS])
+    merged = OmegaConf.merge(defaults, saved, OmegaConf.from_dotlist(dotted))
     merged.resume = cfg.resume
     return merged
 

@@ -2,7 +2,8 @@
 
 Keys written into every collected batch:
 ``cls_feature`` (pixel methods: the encoder's pre-norm CLS token, computed once per step and cached),
-``embedding`` (image projection + joint embedding, or the oracle state), ``loc``/``scale``/``action``/
+``embedding`` (image projection + joint embedding, or the oracle state; ``value_embedding`` too when the critic
+has its own), ``loc``/``scale``/``action``/
 ``action_log_prob`` (actor), ``state_value`` (critic).
 """
 
@@ -129,6 +130,21 @@ def warm_up_decoder_if_missing(
     return warmup_decoder(mae, random_action_frames(env, frames), steps, bf16=autocast, reason=reason)
 
 
+def embedding_module(
+    mae: MaskedAutoencoderViT | None, proprio_dim: int, embed_dim: int, out_key: str
+) -> TensorDictModule:
+    """What the heads read, written under ``out_key``: image projection beside the joint embedding (pixels), or
+    the oracle state itself."""
+    if mae is None:
+        return TensorDictModule(nn.Identity(), in_keys=["state"], out_keys=[out_key])
+    image_key, joint_key = f"{out_key}_image", f"{out_key}_joint"
+    return TensorDictSequential(
+        TensorDictModule(ImageProjector(mae.encoder.norm, embed_dim), ["cls_feature"], [image_key]),
+        TensorDictModule(JointEmbedder(proprio_dim, embed_dim), ["proprio"], [joint_key]),
+        TensorDictModule(ConcatEmbeddings(), [image_key, joint_key], [out_key]),
+    )
+
+
 def build_policy(
     env: EnvBase,
     mae: MaskedAutoencoderViT | None,
@@ -138,39 +154,43 @@ def build_policy(
     init_log_std: float,
     autocast: bool,
     device: torch.device,
+    shared_embedding: bool = True,
 ) -> PolicyModules:
-    """Actor-critic: pixels + proprio through ``mae.encoder`` when ``mae`` is given, else the oracle state."""
+    """Actor-critic: pixels + proprio through ``mae.encoder`` when ``mae`` is given, else the oracle state.
+
+    ``shared_embedding`` (MVP): actor and critic read one image projection and joint embedding, which the value
+    loss trains too; otherwise the critic has its own (``value_embedding``) and the actor's is trained by the
+    policy loss alone.
+    """
     action_dim = env.action_spec.shape[-1]
+    proprio_dim = env.observation_spec["proprio"].shape[-1]
+    feature_extractor = None
+    head_dim = env.observation_spec["state"].shape[-1]
     if mae is not None:
         feature_extractor = TensorDictModule(
             FrozenFeatureExtractor(mae.encoder, autocast=autocast), in_keys=["pixels"], out_keys=["cls_feature"]
         )
-        proprio_dim = env.observation_spec["proprio"].shape[-1]
-        common = TensorDictSequential(
-            TensorDictModule(ImageProjector(mae.encoder.norm, embed_dim), ["cls_feature"], ["image_embedding"]),
-            TensorDictModule(JointEmbedder(proprio_dim, embed_dim), ["proprio"], ["joint_embedding"]),
-            TensorDictModule(ConcatEmbeddings(), ["image_embedding", "joint_embedding"], ["embedding"]),
-        )
         head_dim = 2 * embed_dim
-    else:
-        feature_extractor = None
-        common = TensorDictModule(nn.Identity(), in_keys=["state"], out_keys=["embedding"])
-        head_dim = env.observation_spec["state"].shape[-1]
-
-    policy_head = ProbabilisticActor(
-        TensorDictModule(
-            GaussianActorHead(head_dim, action_dim, hidden_sizes, init_log_std),
-            in_keys=["embedding"],
-            out_keys=["loc", "scale"],
-        ),
-        in_keys=["loc", "scale"],
-        distribution_class=IndependentNormal,
-        return_log_prob=True,
+    value_key = "embedding" if shared_embedding else "value_embedding"
+    common = embedding_module(mae, proprio_dim, embed_dim, "embedding")
+    actor_head = TensorDictModule(
+        GaussianActorHead(head_dim, action_dim, hidden_sizes, init_log_std),
+        in_keys=["embedding"],
+        out_keys=["loc", "scale"],
     )
-    value_head = ValueOperator(ValueHead(head_dim, hidden_sizes), in_keys=["embedding"])
-    actor_critic = ActorValueOperator(common, policy_head, value_head).to(device)
-    actor = actor_critic.get_policy_operator()
-    critic = actor_critic.get_value_operator()
+
+    def gaussian(module: TensorDictModule) -> ProbabilisticActor:
+        return ProbabilisticActor(
+            module, in_keys=["loc", "scale"], distribution_class=IndependentNormal, return_log_prob=True
+        )
+
+    value_head = ValueOperator(ValueHead(head_dim, hidden_sizes), in_keys=[value_key])
+    if shared_embedding:
+        actor_critic = ActorValueOperator(common, gaussian(actor_head), value_head).to(device)
+        actor, critic = actor_critic.get_policy_operator(), actor_critic.get_value_operator()
+    else:
+        actor = gaussian(TensorDictSequential(common, actor_head)).to(device)
+        critic = TensorDictSequential(embedding_module(mae, proprio_dim, embed_dim, value_key), value_head).to(device)
     rollout = actor if feature_extractor is None else TensorDictSequential(feature_extractor, actor)
     return PolicyModules(actor, critic, rollout, feature_extractor, mae)
 

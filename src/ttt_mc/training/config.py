@@ -152,6 +152,7 @@ class PPOConfig:
     lr_schedule: str = one_of(LR_SCHEDULES)
     init_log_std: float = setting("a number in [-10, 10]", lambda value: -10 <= value <= 10)
     embed_dim: int = count()
+    shared_embedding: bool
     hidden_sizes: list[int] = setting(
         "a non-empty list of positive integers", lambda sizes: bool(sizes) and all(0 < s <= MAX_COUNT for s in sizes)
     )
@@ -433,6 +434,7 @@ RESUME_FIXED = (
     "scale.num_envs",
     "scale.image_size",
     "ppo.embed_dim",
+    "ppo.shared_embedding",
     "ppo.hidden_sizes",
 )
 
@@ -472,8 +474,11 @@ def check_resume(cfg: DictConfig | Mapping, resume: str) -> None:
     """``resume`` is a run folder whose checkpoint this config can continue (same task, method, shapes)."""
     saved = saved_run_config(resume)
     ours = OmegaConf.create(plain_config(cfg))
+    absent = object()
     for key in RESUME_FIXED:
-        theirs, mine = OmegaConf.select(saved, key), OmegaConf.select(ours, key)
+        theirs, mine = OmegaConf.select(saved, key, default=absent), OmegaConf.select(ours, key)
+        if theirs is absent:  # a setting newer than the run: resumed with its default (the run's behaviour)
+            continue
         theirs, mine = (OmegaConf.to_container(v) if OmegaConf.is_config(v) else v for v in (theirs, mine))
         if theirs != mine:
             raise ConfigError(f"{key}={mine!r}: expected {theirs!r}, the value of the run in resume={resume!r}")

@@ -54,6 +54,7 @@ def policy_from_config(
         init_log_std=ppo.init_log_std,
         autocast=cfg.autocast,
         device=device,
+        shared_embedding=ppo.shared_embedding,
     )
 
 
