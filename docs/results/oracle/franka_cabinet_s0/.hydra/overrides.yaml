@@ -1,0 +1,2 @@
+- resume=docs/results/oracle/franka_cabinet_s0
+- progress=false
