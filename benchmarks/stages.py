@@ -9,39 +9,40 @@ Shared by ``oracle_throughput.py`` and ``throughput.py``.
 
 from __future__ import annotations
 
-import os
+from ttt_mc._openmp import bound_openmp_spin
 
-os.environ.setdefault("GOMP_SPINCOUNT", "30000")  # as python -m ttt_mc does, before torch loads
+bound_openmp_spin()  # as python -m ttt_mc does, before torch loads
 
 import contextlib  # noqa: E402
+import os  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from collections import defaultdict  # noqa: E402
 from collections.abc import Callable, Iterator  # noqa: E402
 
-import numpy as np
-import torch
-from hydra import compose, initialize_config_dir
-from omegaconf import DictConfig
-from tensordict import TensorDict
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from torchrl.objectives import ClipPPOLoss
-from torchrl.objectives.value import GAE
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from hydra import compose, initialize_config_dir  # noqa: E402
+from omegaconf import DictConfig  # noqa: E402
+from tensordict import TensorDict  # noqa: E402
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer  # noqa: E402
+from torchrl.objectives import ClipPPOLoss  # noqa: E402
+from torchrl.objectives.value import GAE  # noqa: E402
 
-from ttt_mc._paths import config_dir
-from ttt_mc.envs.pixmc_env import PixMCEnv
-from ttt_mc.envs.render import LocalRenderer, RenderPool
-from ttt_mc.envs.sim import BatchSim
-from ttt_mc.models.policy import FrozenFeatureExtractor, GaussianActorHead
-from ttt_mc.training import ppo, train
-from ttt_mc.training.config import ttt_steps_per_round
-from ttt_mc.training.from_config import (
+from ttt_mc._paths import config_dir  # noqa: E402
+from ttt_mc.envs.pixmc_env import PixMCEnv  # noqa: E402
+from ttt_mc.envs.render import LocalRenderer, RenderPool  # noqa: E402
+from ttt_mc.envs.sim import BatchSim  # noqa: E402
+from ttt_mc.models.policy import FrozenFeatureExtractor, GaussianActorHead  # noqa: E402
+from ttt_mc.training import ppo, train  # noqa: E402
+from ttt_mc.training.config import ttt_steps_per_round  # noqa: E402
+from ttt_mc.training.from_config import (  # noqa: E402
     env_from_config,
     loss_from_config,
     mae_from_config,
     policy_from_config,
 )
-from ttt_mc.ttt import TTTHook
+from ttt_mc.ttt import TTTHook  # noqa: E402
 
 STAGES = ("render", "physics", "env (reward, obs)", "encoder", "policy", "PPO update", "TTT", "everything else")
 TIMED = (

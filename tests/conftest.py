@@ -4,9 +4,11 @@ import os
 
 import pytest
 
+from ttt_mc._openmp import bound_openmp_spin
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-os.environ.setdefault("GOMP_SPINCOUNT", "30000")  # as the CLI: torch's idle threads spin briefly, then sleep
+bound_openmp_spin()  # as the CLI: torch's idle threads spin briefly, then sleep
 
 
 class TornFile:

@@ -3,6 +3,8 @@ encoder; threaded physics steps to the same states as one thread."""
 
 from __future__ import annotations
 
+import os
+
 import mujoco
 import numpy as np
 import pytest
@@ -152,3 +154,14 @@ def test_spinning_torch_threads_beside_render_workers_are_warned_about(monkeypat
                 set_torch_threads(cfg.scale.threads, pixels=True, num_workers=cfg.scale.num_workers)
     finally:
         torch.set_num_threads(before)
+
+
+def test_the_openmp_spin_bound_is_set_once_and_never_overrides_the_user(monkeypatch):
+    from ttt_mc._openmp import SPIN_COUNT, bound_openmp_spin
+
+    monkeypatch.delenv("GOMP_SPINCOUNT", raising=False)
+    bound_openmp_spin()
+    assert os.environ["GOMP_SPINCOUNT"] == SPIN_COUNT
+    monkeypatch.setenv("GOMP_SPINCOUNT", "1000")
+    bound_openmp_spin()
+    assert os.environ["GOMP_SPINCOUNT"] == "1000"

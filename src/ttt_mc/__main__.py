@@ -21,6 +21,7 @@ from hydra.errors import HydraException, MissingConfigException
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
+from ttt_mc._openmp import bound_openmp_spin
 from ttt_mc._paths import config_dir
 from ttt_mc.errors import ConfigError, UserError
 from ttt_mc.experiments.runner import prepare_sweep_run  # also registers the sweep resolvers
@@ -125,18 +126,10 @@ def train_app(cfg: DictConfig) -> None:
     )
 
 
-SPIN_COUNT = "30000"  # GOMP_SPINCOUNT: how long idle OpenMP threads spin before they sleep (libgomp's default 300000)
-
-
 def main() -> None:
-    """The CLI: bound the OpenMP spin, register the run-folder resolver, check the command line, then run the app.
-
-    torch's idle OpenMP threads spin before they sleep. Beside render worker processes a long spin takes the cores
-    the workers draw on, and no spin (``OMP_WAIT_POLICY=PASSIVE``) makes every small kernel wait for a wake-up;
-    a short spin is fastest for both the pixel and the state-only loop (README, "Measured here"). libgomp reads
-    it once, when torch loads, so it is set before anything imports torch.
-    """
-    os.environ.setdefault("GOMP_SPINCOUNT", SPIN_COUNT)
+    """The CLI: bound the OpenMP spin (:mod:`ttt_mc._openmp`, before anything imports torch), register the
+    run-folder resolver, check the command line, then run the app."""
+    bound_openmp_spin()
     OmegaConf.register_new_resolver("resume_or", resume_or, replace=True)
     try:
         check_command_line(sys.argv[1:])

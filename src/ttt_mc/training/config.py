@@ -25,6 +25,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from ttt_mc._openmp import SPIN_COUNT
 from ttt_mc.errors import ConfigError
 from ttt_mc.models.checkpoints import BUILTIN, CheckpointError, check_checkpoint
 from ttt_mc.models.mae import SIZES, ViTSize
@@ -315,8 +316,9 @@ def set_torch_threads(threads: int | None, *, pixels: bool, num_workers: int | s
     """``scale.threads`` torch threads (null: torch's default); warns where they would spin against render workers.
 
     Idle OpenMP threads busy-wait (libgomp: 300,000 spins) before they sleep, unless ``GOMP_SPINCOUNT`` bounds it
-    (``python -m ttt_mc`` sets 30,000) or ``OMP_WAIT_POLICY=PASSIVE``; both must be set before torch loads. On a
-    small machine, long-spinning threads and render worker processes take each other's cores.
+    (``python -m ttt_mc`` sets :data:`ttt_mc._openmp.SPIN_COUNT`) or ``OMP_WAIT_POLICY=PASSIVE``; both must be set
+    before torch loads. On a small machine, long-spinning threads and render worker processes take each other's
+    cores.
     """
     if not threads:
         return
@@ -325,7 +327,7 @@ def set_torch_threads(threads: int | None, *, pixels: bool, num_workers: int | s
     if int(threads) > 1 and pixels and num_workers != 1 and not bounded:
         warnings.warn(
             f"scale.threads={threads} beside render workers with OpenMP's default spin: torch's threads will spin "
-            "against the workers. Set GOMP_SPINCOUNT=30000 before starting Python (python -m ttt_mc does), or "
+            f"against the workers. Set GOMP_SPINCOUNT={SPIN_COUNT} before starting Python (python -m ttt_mc does), or "
             "scale.threads=1",
             stacklevel=2,
         )
