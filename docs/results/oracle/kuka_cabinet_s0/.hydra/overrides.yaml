@@ -1,0 +1,2 @@
+- resume=docs/results/oracle/kuka_cabinet_s0
+- progress=false
