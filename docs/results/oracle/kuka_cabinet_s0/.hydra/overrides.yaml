@@ -1,2 +1,0 @@
-- resume=docs/results/oracle/kuka_cabinet_s0
-- progress=false
