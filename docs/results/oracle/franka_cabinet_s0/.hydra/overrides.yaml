@@ -1,2 +1,0 @@
-- resume=docs/results/oracle/franka_cabinet_s0
-- progress=false
