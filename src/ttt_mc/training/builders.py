@@ -130,13 +130,12 @@ def warm_up_decoder_if_missing(
     return warmup_decoder(mae, random_action_frames(env, frames), steps, bf16=autocast, reason=reason)
 
 
-def embedding_module(
-    mae: MaskedAutoencoderViT | None, proprio_dim: int, embed_dim: int, out_key: str
-) -> TensorDictModule:
-    """What the heads read, written under ``out_key``: image projection beside the joint embedding (pixels), or
-    the oracle state itself."""
+def embedding_module(env: EnvBase, mae: MaskedAutoencoderViT | None, embed_dim: int, out_key: str) -> TensorDictModule:
+    """What the heads read, written under ``out_key``: image projection beside the joint embedding of ``env``'s
+    proprioception (pixels), or the oracle state itself."""
     if mae is None:
         return TensorDictModule(nn.Identity(), in_keys=["state"], out_keys=[out_key])
+    proprio_dim = env.observation_spec["proprio"].shape[-1]
     image_key, joint_key = f"{out_key}_image", f"{out_key}_joint"
     return TensorDictSequential(
         TensorDictModule(ImageProjector(mae.encoder.norm, embed_dim), ["cls_feature"], [image_key]),
@@ -163,16 +162,15 @@ def build_policy(
     policy loss alone.
     """
     action_dim = env.action_spec.shape[-1]
-    proprio_dim = env.observation_spec["proprio"].shape[-1]
-    feature_extractor = None
-    head_dim = env.observation_spec["state"].shape[-1]
-    if mae is not None:
+    if mae is None:
+        feature_extractor, head_dim = None, env.observation_spec["state"].shape[-1]
+    else:
         feature_extractor = TensorDictModule(
             FrozenFeatureExtractor(mae.encoder, autocast=autocast), in_keys=["pixels"], out_keys=["cls_feature"]
         )
         head_dim = 2 * embed_dim
     value_key = "embedding" if shared_embedding else "value_embedding"
-    common = embedding_module(mae, proprio_dim, embed_dim, "embedding")
+    common = embedding_module(env, mae, embed_dim, "embedding")
     actor_head = TensorDictModule(
         GaussianActorHead(head_dim, action_dim, hidden_sizes, init_log_std),
         in_keys=["embedding"],
@@ -190,7 +188,7 @@ def build_policy(
         actor, critic = actor_critic.get_policy_operator(), actor_critic.get_value_operator()
     else:
         actor = gaussian(TensorDictSequential(common, actor_head)).to(device)
-        critic = TensorDictSequential(embedding_module(mae, proprio_dim, embed_dim, value_key), value_head).to(device)
+        critic = TensorDictSequential(embedding_module(env, mae, embed_dim, value_key), value_head).to(device)
     rollout = actor if feature_extractor is None else TensorDictSequential(feature_extractor, actor)
     return PolicyModules(actor, critic, rollout, feature_extractor, mae)
 
