@@ -238,3 +238,25 @@ def test_overview_camera_and_bad_camera_name():
     with pytest.raises(ValueError, match="overview"):
         env.render_camera("nope")
     env.close()
+
+
+@pytest.mark.parametrize("task", ["franka_reach", "kuka_reach"])
+def test_oracle_goal_in_view_hides_only_the_unseen_goal(task):
+    envs = {view: make_env(task, num_envs=2, pixels=False, seed=0, oracle_goal=view) for view in (None, "in_view")}
+    out = {}
+    for view, env in envs.items():
+        with closing(env):
+            env.reset()
+            pos, axes = env.sim.camera_pose(env.robot.camera)
+            ahead, behind = pos[0] - 0.4 * axes[0][:, 2], pos[1] + 0.4 * axes[1][:, 2]
+            env.sim.set_mocap_pos("goal", np.arange(2), np.stack([ahead, behind]))
+            env.sim.forward(np.arange(2))
+            out[view] = _step(env, _zero(env))
+    plain, hidden = out[None], out["in_view"]
+    goal_part = slice(envs[None].robot.num_dofs * 2 + 3, None)  # goal and goal - hand, after proprio and hand
+    np.testing.assert_array_equal(hidden["state"][0], plain["state"][0])  # seen: the plain oracle state
+    np.testing.assert_array_equal(hidden["state"][1, : goal_part.start], plain["state"][1, : goal_part.start])
+    assert (hidden["state"][1, goal_part] == 0).all() and (plain["state"][1, goal_part] != 0).all()
+    np.testing.assert_array_equal(hidden["reward"], plain["reward"])
+    with pytest.raises(ValueError, match="unknown oracle_goal 'always'"):
+        make_env(task, num_envs=1, pixels=False, oracle_goal="always")

@@ -10,8 +10,9 @@ from hydra import compose, initialize_config_dir
 
 from ttt_mc._paths import config_dir
 from ttt_mc.envs import make_env
+from ttt_mc.envs.camera import project_to_image
 from ttt_mc.envs.sim import load_render_state
-from ttt_mc.probe import camera_projection, collect_probe_frames, fit_ridge, r2_score
+from ttt_mc.probe import collect_probe_frames, fit_ridge, r2_score
 from ttt_mc.probe.__main__ import run
 
 
@@ -44,14 +45,15 @@ def test_r2_score_and_ridge_input_errors():
 
 
 def test_camera_projection_centre_edges_and_behind():
-    env = make_env("franka_reach", num_envs=1, pixels=False, seed=0)
+    env = make_env("franka_reach", num_envs=4, pixels=False, seed=0)
     try:
-        model, camera, row = env.model, env.robot.camera, env.sim.render_state()[0]
-        data = mujoco.MjData(model)
-        load_render_state(model, data, row)
-        cam = model.camera(camera).id
-        pos, axes = data.cam_xpos[cam].copy(), data.cam_xmat[cam].reshape(3, 3).copy()
-        half_width = 0.5 * math.tan(math.radians(model.cam_fovy[cam]) / 2)  # at 0.5 m in front
+        camera = env.robot.camera
+        fovy = env.model.cam_fovy[env.model.camera(camera).id]
+        pos, axes = (a[0].copy() for a in env.sim.camera_pose(camera))
+        data = mujoco.MjData(env.model)  # the pose agrees with MuJoCo's own for this state
+        load_render_state(env.model, data, env.sim.render_state()[0])
+        np.testing.assert_allclose(data.cam_xpos[env.model.camera(camera).id], pos, atol=1e-12)
+        half_width = 0.5 * math.tan(math.radians(fovy) / 2)  # at 0.5 m in front
         ahead = pos - 0.5 * axes[:, 2]
         points = np.stack(
             [
@@ -61,7 +63,11 @@ def test_camera_projection_centre_edges_and_behind():
                 pos + 0.5 * axes[:, 2],  # behind the camera
             ]
         )
-        uv, in_view = camera_projection(model, camera, np.repeat(row[None], 4, 0), points)
+        same_pose = env.sim.render_state()[0]
+        env.sim.batch.state[:] = env.sim.batch.state[0]  # all four envs in env 0's state
+        env.sim.forward(np.arange(4))
+        assert np.allclose(env.sim.render_state(), same_pose)
+        uv, in_view = project_to_image(env.sim, camera, points)
     finally:
         env.close()
     np.testing.assert_allclose(uv[0], [0.5, 0.5], atol=1e-9)

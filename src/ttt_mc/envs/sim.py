@@ -50,6 +50,8 @@ class BatchSim:
         self._xpos = self.batch.bind("xpos")
         self._xmat = self.batch.bind("xmat")
         self._xquat = self.batch.bind("xquat")
+        self._cam_xpos = self.batch.bind("cam_xpos")
+        self._cam_xmat = self.batch.bind("cam_xmat")
         self._sensordata = self.batch.bind("sensordata")
         if model.nuserdata <= STABLE_FLAG:
             raise ValueError(f"the model needs nuserdata > {STABLE_FLAG} (the stability flag), got {model.nuserdata}")
@@ -102,6 +104,11 @@ class BatchSim:
     def body_quat(self, name: str) -> np.ndarray:
         """(N, 4) world orientation as MuJoCo (w, x, y, z)."""
         return self._xquat[:, self.model.body(name).id]
+
+    def camera_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Camera ``name``'s world position (N, 3) and axes (N, 3, 3), columns its x, y, z (it looks along -z)."""
+        cam = self.model.camera(name).id
+        return self._cam_xpos[:, cam], self._cam_xmat[:, cam].reshape(-1, 3, 3)
 
     def joint_qpos(self, name: str) -> np.ndarray:
         j = self.model.joint(name)

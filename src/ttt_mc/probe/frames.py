@@ -1,24 +1,23 @@
 """Held-out wrist frames with what a policy must read from them: is the goal in view, where, and the task state.
 
-The goal's image position comes from the camera itself: each frame's state row is loaded into a private
-``MjData`` (as the renderer does), the wrist camera's pose and ``fovy`` give a pinhole projection, and the
-goal counts as in view when its centre projects inside the image from in front of the camera. Actions mix
+The goal's image position comes from the camera itself (``envs.camera.project_to_image``: the wrist camera's
+pose and ``fovy``, a pinhole projection); the goal counts as in view when its centre projects inside the image
+from in front of the camera. Actions mix
 the scripted reaching controller with uniform random ones, per env and step, so that the hand both wanders
 and homes in on the goal: the goal is in view in a fair share of frames, at many positions.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 import torch
 
+from ttt_mc.envs.camera import project_to_image
 from ttt_mc.envs.pixmc_env import PixMCEnv
 from ttt_mc.envs.scripted import ScriptedController
-from ttt_mc.envs.sim import load_render_state
 
 
 @dataclass
@@ -38,29 +37,6 @@ class ProbeFrames:
 
     def subset(self, mask: torch.Tensor) -> ProbeFrames:
         return ProbeFrames(*(getattr(self, f)[mask] for f in self.__dataclass_fields__))
-
-
-def camera_projection(
-    model: mujoco.MjModel, camera: str, state_rows: np.ndarray, points: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Pinhole projection of one world point per state row into ``camera``'s square image.
-
-    Returns ``uv`` (N, 2) in image widths (u to the right, v down, (0.5, 0.5) the centre) and ``in_view``
-    (N,) bool: in front of the camera and inside the image. MuJoCo cameras look along their local -z with +y up.
-    """
-    cam = model.camera(camera).id
-    data = mujoco.MjData(model)
-    focal = 0.5 / math.tan(math.radians(model.cam_fovy[cam]) / 2)  # in image widths (square pixels)
-    uv = np.zeros((len(state_rows), 2))
-    in_front = np.zeros(len(state_rows), dtype=bool)
-    for i, (row, point) in enumerate(zip(state_rows, points, strict=True)):
-        load_render_state(model, data, row)
-        x, y, z = data.cam_xmat[cam].reshape(3, 3).T @ (point - data.cam_xpos[cam])
-        in_front[i] = z < 0
-        depth = max(-z, 1e-9)
-        uv[i] = (0.5 + focal * x / depth, 0.5 - focal * y / depth)
-    inside = np.all((uv >= 0.0) & (uv < 1.0), axis=1)
-    return uv, in_front & inside
 
 
 def collect_probe_frames(
@@ -89,9 +65,7 @@ def collect_probe_frames(
     step = 0
     while sum(len(p) for p in parts["pixels"]) < count:
         if step % every == 0:
-            uv, in_view = camera_projection(
-                env.model, env.robot.camera, env.sim.render_state(), env.sim.body_pos(goal_body)
-            )
+            uv, in_view = project_to_image(env.sim, env.robot.camera, env.sim.body_pos(goal_body))
             parts["pixels"].append(td["pixels"].clone())
             parts["uv"].append(torch.as_tensor(uv, dtype=torch.float32))
             parts["in_view"].append(torch.as_tensor(in_view, dtype=torch.float32).unsqueeze(1))

@@ -8,10 +8,15 @@ One builder, ``reach_task(robot)``, for both robots; a ``ReachRobot`` block hold
             d = |goal - hand|
   success:  d <= 0.04 held 10 consecutive steps;   episode: 200 steps;   Kuka self-collision off (filter 1)
   oracle:   proprio + hand(3) + goal(3) + goal - hand(3): 18 + 9 = 27 (Franka), 46 + 9 = 55 (Kuka)
+
+Option ``oracle_goal="in_view"`` (not PixMC's): the oracle's goal and goal - hand read zero while the goal is
+out of the wrist camera's view. It is the oracle of a pixel policy that perceives perfectly what its camera shows
+and remembers nothing, so it measures how much the wrist view alone limits learning.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
@@ -21,6 +26,7 @@ import numpy as np
 from ttt_mc.envs.assets.franka import add_franka
 from ttt_mc.envs.assets.kuka import add_kuka
 from ttt_mc.envs.assets.scene import add_goal, add_table
+from ttt_mc.envs.camera import project_to_image
 from ttt_mc.envs.robot import RobotDescription
 from ttt_mc.envs.shifts import reach_options
 from ttt_mc.envs.sim import BatchSim
@@ -31,6 +37,8 @@ DIST_EPS = 0.04
 BONUS_RADIUS = 0.04
 EPISODE_LENGTH = 200
 REWARD_SCALES = {"dist_reward": 0.08, "bonus_reward": 0.4, "action_penalty": 0.01}  # spec: both robots
+ORACLE_GOAL = ("in_view",)
+GOAL_STATE = slice(3, 9)  # goal and goal - hand in the task state
 
 
 def index_fingertip(sim: BatchSim) -> np.ndarray:
@@ -81,8 +89,26 @@ def reach_task(robot: ReachRobot) -> TaskSpec:
         reward_scales=dict(robot.reward_scales),
         success=lambda sim: goal_dist(sim) <= BONUS_RADIUS,
         task_state=task_state,
-        options=reach_options(robot.goal_init, GOAL_DELTA),
+        options={**reach_options(robot.goal_init, GOAL_DELTA), "oracle_goal": oracle_goal},
     )
+
+
+def oracle_goal(task: TaskSpec, value: object) -> TaskSpec:
+    """``"in_view"``: the task with the goal's part of the oracle state zeroed where the wrist camera cannot see
+    the goal's centre; ``None``: the plain task."""
+    if value is None:
+        return task
+    if value not in ORACLE_GOAL:
+        raise ValueError(f"unknown oracle_goal {value!r}; valid values: {list(ORACLE_GOAL)} (or None)")
+    full_state = task.task_state
+
+    def task_state(sim: BatchSim) -> np.ndarray:
+        state = full_state(sim)
+        _, in_view = project_to_image(sim, sim.robot.camera, sim.mocap_pos("goal"))
+        state[~in_view, GOAL_STATE] = 0.0
+        return state
+
+    return dataclasses.replace(task, task_state=task_state)
 
 
 FRANKA = ReachRobot(
