@@ -242,7 +242,8 @@ def test_overview_camera_and_bad_camera_name():
 
 @pytest.mark.parametrize("task", ["franka_reach", "kuka_reach"])
 def test_oracle_goal_in_view_hides_only_the_unseen_goal(task):
-    envs = {view: make_env(task, num_envs=2, pixels=False, seed=0, oracle_goal=view) for view in (None, "in_view")}
+    views = (None, "in_view", "hidden")
+    envs = {view: make_env(task, num_envs=2, pixels=False, seed=0, oracle_goal=view) for view in views}
     out = {}
     for view, env in envs.items():
         with closing(env):
@@ -258,5 +259,8 @@ def test_oracle_goal_in_view_hides_only_the_unseen_goal(task):
     np.testing.assert_array_equal(hidden["state"][1, : goal_part.start], plain["state"][1, : goal_part.start])
     assert (hidden["state"][1, goal_part] == 0).all() and (plain["state"][1, goal_part] != 0).all()
     np.testing.assert_array_equal(hidden["reward"], plain["reward"])
+    blind = out["hidden"]
+    assert (blind["state"][:, goal_part] == 0).all()
+    np.testing.assert_array_equal(blind["state"][:, : goal_part.start], plain["state"][:, : goal_part.start])
     with pytest.raises(ValueError, match="unknown oracle_goal 'always'"):
         make_env(task, num_envs=1, pixels=False, oracle_goal="always")

@@ -6,9 +6,10 @@ import json
 import re
 
 import pytest
+from omegaconf import OmegaConf
 from test_experiments_collect import make_run
 
-from ttt_mc.experiments.report import format_steps, write_report
+from ttt_mc.experiments.report import format_steps, label_colors, write_report
 from ttt_mc.report import main as report_main
 
 FRAMES = 32_768  # per iteration: a CPU-preset batch x 32
@@ -86,6 +87,20 @@ def test_report_draws_the_lr_ablation_and_the_distractor_bars(tmp_path):
     # distractor bars: mvp, adapt=episodic on size: 0.3 + 0.1 + 0.01 s -> 41 %
     assert re.search(r"\| franka_reach \| size \| mvp \| episodic \| 3 \| 41\.0 \[40\.0, 42\.0\] \|", text)
     assert re.search(r"\| franka_reach \| none \| mvp \| off \| 3 \| 50\.0 \[50\.0, 50\.0\]", text)  # unshifted
+
+
+def test_oracle_goal_references_are_curves_of_their_own(tmp_path):
+    sweep = tmp_path / "sweep"
+    for view, final in ((None, 0.9), ("in_view", 0.6), ("hidden", 0.0)):
+        run = make_run(sweep / f"oracle_goal={view}", "oracle", 0, [final * i / 9 for i in range(10)], ttt_lr=None)
+        config = OmegaConf.load(run / "config.yaml")
+        config.task.env = {"oracle_goal": view}
+        OmegaConf.save(config, run / "config.yaml")
+    text = write_report(sweep, tmp_path / "results.md", reps=100).read_text()
+    for label, percent in (("oracle", "90.0"), ("oracle (goal in view)", "60.0"), ("oracle (goal hidden)", "0.0")):
+        assert re.search(rf"\| franka_reach \| {re.escape(label)} \| 1 \| 80 \| {percent} \[", text)
+    colors = label_colors(["oracle", "oracle (goal in view)", "oracle (goal hidden)", "mvp", "ttt"])
+    assert len(set(colors.values())) == 5
 
 
 def test_steps_read_in_millions():

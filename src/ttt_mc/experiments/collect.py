@@ -48,6 +48,7 @@ RUN_FIELDS: dict[str, tuple[str, ...]] = {
     "ttt_optimizer": ("method.ttt.optimizer",),
     "distractor": ("task.env.distractor",),
     "object": ("task.env.object",),
+    "oracle_goal": ("task.env.oracle_goal",),
 }
 # column -> the names an evaluation's summary, config or path may give it.
 EVAL_FIELDS: dict[str, tuple[str, ...]] = {

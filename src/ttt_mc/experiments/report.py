@@ -28,6 +28,7 @@ from ttt_mc.experiments.stats import iqm, stratified_bootstrap_ci
 METHOD_ORDER = ("oracle", "mvp", "ttt")
 COLORS = {"oracle": "tab:gray", "mvp": "tab:blue", "ttt": "tab:red"}
 LR_COLORS = ("tab:red", "tab:orange", "tab:purple", "tab:brown", "tab:pink")
+VARIANT_COLORS = ("tab:green", "tab:olive", "tab:cyan", "black")  # oracle_goal references beside the oracle
 
 
 @dataclass
@@ -41,6 +42,7 @@ class Run:
     ttt_lr: float | None
     distractor: str | None
     object: str | None
+    oracle_goal: str | None  # the reach tasks' oracle_goal reference (in_view, hidden), None: the plain oracle
     frames: np.ndarray
     success: np.ndarray
     wall_time: np.ndarray
@@ -101,6 +103,7 @@ def load_runs(rows: list[dict]) -> list[Run]:
                 ttt_lr=None if _optional(first.get("ttt_lr")) is None else float(first["ttt_lr"]),
                 distractor=_optional(first.get("distractor")),
                 object=_optional(first.get("object")),
+                oracle_goal=_optional(first.get("oracle_goal")),
                 frames=np.array([_float(row["frames"]) for row in train]),
                 success=np.array([_float(row["success_rate"]) for row in train]),
                 wall_time=np.array([_float(row.get("wall_time_s")) for row in train]),
@@ -118,17 +121,21 @@ def load_runs(rows: list[dict]) -> list[Run]:
 
 
 def method_labels(runs: list[Run]) -> dict[str, str]:
-    """Run name -> curve label: the method, with the TTT learning rate when a panel holds more than one."""
+    """Run name -> curve label: the method, with the TTT learning rate when a panel holds more than one, and
+    the oracle's ``oracle_goal`` reference where it has one."""
     lrs: dict[str, set] = defaultdict(set)
     for run in runs:
         if run.ttt_lr is not None:
             lrs[run.setting].add(run.ttt_lr)
-    return {
-        run.name: f"{run.method} (lr {run.ttt_lr:g})"
-        if run.ttt_lr is not None and len(lrs[run.setting]) > 1
-        else run.method
-        for run in runs
-    }
+
+    def label(run: Run) -> str:
+        if run.oracle_goal:
+            return f"{run.method} (goal {run.oracle_goal.replace('_', ' ')})"
+        if run.ttt_lr is not None and len(lrs[run.setting]) > 1:
+            return f"{run.method} (lr {run.ttt_lr:g})"
+        return run.method
+
+    return {run.name: label(run) for run in runs}
 
 
 def _order(label: str) -> tuple[int, str]:
@@ -137,11 +144,16 @@ def _order(label: str) -> tuple[int, str]:
 
 
 def label_colors(labels: Iterable[str]) -> dict[str, str]:
-    """One colour per curve label, the same in every figure: fixed per method, one per TTT learning rate."""
-    colors, spare = {}, iter(LR_COLORS)
+    """One colour per curve label, the same in every figure: fixed per method, one per TTT learning rate and
+    per oracle reference."""
+    colors, lr_spare, variant_spare = {}, iter(LR_COLORS), iter(VARIANT_COLORS)
     for index, label in enumerate(sorted(set(labels), key=_order)):
-        method = label.split(" ")[0]
-        colors[label] = next(spare, f"C{index % 10}") if "(lr" in label else COLORS.get(method, f"C{index % 10}")
+        if "(lr" in label:
+            colors[label] = next(lr_spare, f"C{index % 10}")
+        elif "(goal" in label:
+            colors[label] = next(variant_spare, f"C{index % 10}")
+        else:
+            colors[label] = COLORS.get(label.split(" ")[0], f"C{index % 10}")
     return colors
 
 

@@ -9,9 +9,10 @@ One builder, ``reach_task(robot)``, for both robots; a ``ReachRobot`` block hold
   success:  d <= 0.04 held 10 consecutive steps;   episode: 200 steps;   Kuka self-collision off (filter 1)
   oracle:   proprio + hand(3) + goal(3) + goal - hand(3): 18 + 9 = 27 (Franka), 46 + 9 = 55 (Kuka)
 
-Option ``oracle_goal="in_view"`` (not PixMC's): the oracle's goal and goal - hand read zero while the goal is
-out of the wrist camera's view. It is the oracle of a pixel policy that perceives perfectly what its camera shows
-and remembers nothing, so it measures how much the wrist view alone limits learning.
+Option ``oracle_goal`` (not PixMC's), two references for the pixel policies: ``"in_view"``, the oracle's goal and
+goal - hand read zero while the goal is out of the wrist camera's view (a pixel policy that perceives perfectly
+what its camera shows and remembers nothing: how much the wrist view alone limits learning); ``"hidden"``, they
+always read zero (a policy that never finds the goal in its pixels).
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ DIST_EPS = 0.04
 BONUS_RADIUS = 0.04
 EPISODE_LENGTH = 200
 REWARD_SCALES = {"dist_reward": 0.08, "bonus_reward": 0.4, "action_penalty": 0.01}  # spec: both robots
-ORACLE_GOAL = ("in_view",)
+ORACLE_GOAL = ("in_view", "hidden")
 GOAL_STATE = slice(3, 9)  # goal and goal - hand in the task state
 
 
@@ -94,8 +95,8 @@ def reach_task(robot: ReachRobot) -> TaskSpec:
 
 
 def oracle_goal(task: TaskSpec, value: object) -> TaskSpec:
-    """``"in_view"``: the task with the goal's part of the oracle state zeroed where the wrist camera cannot see
-    the goal's centre; ``None``: the plain task."""
+    """The task with the goal's part of the oracle state zeroed where the wrist camera cannot see the goal's
+    centre (``"in_view"``) or everywhere (``"hidden"``); ``None``: the plain task."""
     if value is None:
         return task
     if value not in ORACLE_GOAL:
@@ -104,8 +105,11 @@ def oracle_goal(task: TaskSpec, value: object) -> TaskSpec:
 
     def task_state(sim: BatchSim) -> np.ndarray:
         state = full_state(sim)
-        _, in_view = project_to_image(sim, sim.robot.camera, sim.mocap_pos("goal"))
-        state[~in_view, GOAL_STATE] = 0.0
+        if value == "hidden":
+            state[:, GOAL_STATE] = 0.0
+        else:
+            _, in_view = project_to_image(sim, sim.robot.camera, sim.mocap_pos("goal"))
+            state[~in_view, GOAL_STATE] = 0.0
         return state
 
     return dataclasses.replace(task, task_state=task_state)
