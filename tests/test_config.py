@@ -268,6 +268,15 @@ def test_a_run_saved_before_a_setting_existed_resumes_with_its_default(tmp_path)
 # ---- sizes that cannot fit in memory ----
 
 
+@pytest.mark.parametrize("method", ["oracle", "mvp", "ttt"])
+def test_every_scale_preset_is_a_valid_run(method):
+    presets = sorted(path.stem for path in (config_dir() / "scale").glob("*.yaml"))
+    assert {"cpu", "cpu_long", "paper"} <= set(presets)
+    for name in presets:
+        cfg = validate_config(composed(f"scale={name}", f"method={method}", tiny=False))
+        assert cfg.scale.name == name
+
+
 def test_memory_estimate_grows_with_the_pixel_buffer():
     cpu, paper = (validate_config(composed(f"scale={name}", tiny=False)) for name in ("cpu", "paper"))
     small, large = estimate_memory(cpu), estimate_memory(paper)

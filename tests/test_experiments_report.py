@@ -103,6 +103,24 @@ def test_oracle_goal_references_are_curves_of_their_own(tmp_path):
     assert len(set(colors.values())) == 5
 
 
+def test_episode_returns_get_a_figure_and_a_column_when_every_run_logs_them(tmp_path):
+    sweep = tmp_path / "sweep"
+    for seed in range(3):
+        run = make_run(sweep / f"seed={seed}", "mvp", seed, [0.0] * 10, ttt_lr=None)
+        metrics = (run / "metrics.csv").read_text().splitlines()
+        rows = [line.split(",") for line in metrics[1:]]
+        for i, row in enumerate(rows):
+            row[4] = "nan" if i == 0 else str(10.0 * (seed + 1) * i)  # no episode ended in the first iteration
+        (run / "metrics.csv").write_text("\n".join([metrics[0], *(",".join(row) for row in rows)]) + "\n")
+    text = write_report(sweep, tmp_path / "results.md", reps=500).read_text()
+    assert "final episode return (IQM [CI])" in text
+    assert re.search(
+        r"\| franka_reach \| mvp \| 3 \| 80 \| 0\.0 \[0\.0, 0\.0\] \| [0-9.]+ \[[^]]*\] \| 180\.0 \[[0-9.]+, 270\.0\]",
+        text,
+    )
+    assert (tmp_path / "images" / "results" / "fig3_return_vs_steps.png").stat().st_size > 10_000
+
+
 def test_steps_read_in_millions():
     assert format_steps(4_096_000) == "4.1 M"
     assert format_steps(655_360) == "0.655 M"

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import io
 from collections import defaultdict
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -45,6 +45,7 @@ class Run:
     oracle_goal: str | None  # the reach tasks' oracle_goal reference (in_view, hidden), None: the plain oracle
     frames: np.ndarray
     success: np.ndarray
+    episode_return: np.ndarray  # mean return of the last finished training episodes (NaN where not logged)
     wall_time: np.ndarray
     final_eval_success: float  # the last periodic deterministic evaluation (eval_every), NaN without one
 
@@ -106,6 +107,7 @@ def load_runs(rows: list[dict]) -> list[Run]:
                 oracle_goal=_optional(first.get("oracle_goal")),
                 frames=np.array([_float(row["frames"]) for row in train]),
                 success=np.array([_float(row["success_rate"]) for row in train]),
+                episode_return=np.array([_float(row.get("episode_return")) for row in train]),
                 wall_time=np.array([_float(row.get("wall_time_s")) for row in train]),
                 final_eval_success=next(
                     (
@@ -237,38 +239,69 @@ class Report:
         _save(fig, path)
         self.lines += [f"![{caption}]({path.relative_to(self.out.parent).as_posix()})", ""]
 
+    def _curves(self, runs: list[Run], values: Callable[[Run], np.ndarray]) -> Iterator[tuple[str, list[Run], tuple]]:
+        """Per curve label of one panel (in method order): its runs and (steps, IQM, low, high) of ``values``
+        on the shortest run's steps."""
+        for label, members in sorted(
+            grouped(runs, lambda run: self.labels[run.name]).items(), key=lambda item: _order(item[0])
+        ):
+            grid = min(members, key=lambda run: run.frames[-1]).frames
+            curves = np.stack([np.interp(grid, run.frames, values(run)) for run in members])
+            low, high = stratified_bootstrap_ci(curves, reps=self.reps, seed=self.seed)
+            yield label, members, (grid, iqm(curves), low, high)
+
+    def _plot(self, ax, label: str, members: list[Run], curve: tuple, factor: float = 1.0) -> None:
+        grid, middle, low, high = curve
+        color = self.colors[label]
+        ax.plot(grid, factor * middle, color=color, label=f"{label} (n={len(members)})")
+        ax.fill_between(grid, factor * low, factor * high, color=color, alpha=0.2, linewidth=0)
+
     def section_learning_curves(self) -> None:
         self.lines += ["## Success rate against environment steps (Fig. 3)", ""]
         panels = grouped(self.runs, lambda run: run.setting)
+        with_returns = all(np.isfinite(run.episode_return).any() for run in self.runs)
         fig, axes = _figure(len(panels))
+        if with_returns:
+            return_fig, return_axes = _figure(len(panels))
         rows = []
-        for ax, (setting, runs) in zip(axes, panels.items(), strict=True):
-            for label, members in sorted(
-                grouped(runs, lambda run: self.labels[run.name]).items(), key=lambda item: _order(item[0])
-            ):
-                shortest = min(members, key=lambda run: run.frames[-1])
-                grid = shortest.frames
-                curves = np.stack([np.interp(grid, run.frames, run.success) for run in members])
-                low, high = stratified_bootstrap_ci(curves, reps=self.reps, seed=self.seed)
-                color = self.colors[label]
-                ax.plot(grid, 100 * iqm(curves), color=color, label=f"{label} (n={len(members)})")
-                ax.fill_between(grid, 100 * low, 100 * high, color=color, alpha=0.2, linewidth=0)
-                final = self.estimate(curves[:, -1])
+        for index, (setting, runs) in enumerate(panels.items()):
+            ax = axes[index]
+            for label, members, curve in self._curves(runs, lambda run: run.success):
+                self._plot(ax, label, members, curve, factor=100)
+                grid = curve[0]
+                final = self.estimate(np.interp(grid[-1], run.frames, run.success) for run in members)
                 wall = self.estimate(np.interp(grid[-1], run.frames, run.wall_time) for run in members)
                 row = [setting, label, str(final.n), format_steps(grid[-1]), final.percent(), wall.plain(1)]
+                if with_returns:
+                    returns = self.estimate(np.interp(grid[-1], run.frames, run.episode_return) for run in members)
+                    row.append(returns.plain(1))
                 evaluated = [run.final_eval_success for run in members if not np.isnan(run.final_eval_success)]
                 rows.append([*row, self.estimate(evaluated).percent() if evaluated else "—"])
             ax.set(title=setting, ylabel="success rate (%)", ylim=(-2, 102))
-            steps_axis(ax, max(run.frames[-1] for run in runs))
+            largest = max(run.frames[-1] for run in runs)
+            steps_axis(ax, largest)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8, loc="upper left")
+            if with_returns:
+                return_ax = return_axes[index]
+                for label, members, curve in self._curves(runs, lambda run: run.episode_return):
+                    self._plot(return_ax, label, members, curve)
+                return_ax.set(title=setting, ylabel="episode return")
+                steps_axis(return_ax, largest)
+                return_ax.grid(alpha=0.3)
+                return_ax.legend(fontsize=8, loc="upper left")
         self.image(fig, "fig3_success_vs_steps.png", "success rate against environment steps")
+        if with_returns:
+            self.image(return_fig, "fig3_return_vs_steps.png", "episode return against environment steps")
         self.lines += [
             "Lines: interquartile mean (IQM) across seeds; bands: 95 % stratified-bootstrap interval. "
-            "Success rate: the last 200 finished training episodes (the stochastic training policy).",
+            "Success rate and episode return: the last 200 finished training episodes (the stochastic training "
+            "policy).",
             "",
         ]
         header = ["task", "method", "seeds", "steps", "final success % (IQM [95 % CI])", "wall-clock s (IQM [CI])"]
+        if with_returns:
+            header.append("final episode return (IQM [CI])")
         if all(row[-1] == "—" for row in rows):  # no run evaluated itself during training (eval_every)
             rows = [row[:-1] for row in rows]
         else:
