@@ -16,6 +16,7 @@ test_frames: 1024  # scored frames, from other episodes (another env seed)
 seed: 0
 autocast: true  # bf16 autocast for the encoder where the hardware multiplies bf16 fast
 threads: 1  # torch.set_num_threads; null = torch default
+pixel_grid: 16  # the raw-pixel reference row: each channel averaged over a pixel_grid x pixel_grid grid
 
 ttt:  # the training loop's TTTHook, called `rounds` times on the fitting frames
   rounds: 20

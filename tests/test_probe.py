@@ -14,6 +14,7 @@ from ttt_mc.envs.camera import project_to_image
 from ttt_mc.envs.sim import load_render_state
 from ttt_mc.probe import collect_probe_frames, fit_ridge, r2_score
 from ttt_mc.probe.__main__ import run
+from ttt_mc.probe.features import pixel_features
 
 
 def planted(n, dim=40, targets=2, seed=0):
@@ -95,6 +96,14 @@ def test_probe_frames_say_where_the_green_goal_is():
         collect_probe_frames(make_env("franka_reach", num_envs=1, pixels=False), 4, goal_body="nothing")
 
 
+def test_pixel_features_average_each_channel_over_the_grid():
+    frames = torch.zeros(2, 3, 32, 32, dtype=torch.uint8)
+    frames[1, 1, 0:4, 8:16] = 255  # green, the top-right half of grid cell (0, 1) at grid 4 (8 x 8 cells)
+    features = pixel_features(frames, grid=4).reshape(2, 3, 4, 4)
+    assert features.shape == (2, 3, 4, 4) and features[0].abs().sum() == 0
+    assert features[1, 1, 0, 1] == pytest.approx(0.5) and features[1].sum() == pytest.approx(0.5)
+
+
 def test_probe_cli_prints_a_row_per_encoder_and_feature(capsys):
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
         cfg = compose(
@@ -112,7 +121,7 @@ def test_probe_cli_prints_a_row_per_encoder_and_feature(capsys):
             ],
         )
     table = run(cfg)
-    assert [key[1] for key in table] == ["cls", "mean_patch"] * 3
+    assert [key[1] for key in table] == ["cls", "mean_patch"] * 3 + ["16x16 mean"]
     assert all(0.0 <= s.in_view_accuracy <= 1.0 and math.isfinite(s.task_state_r2) for s in table.values())
     out = capsys.readouterr().out
     assert "| builtin + 1 TTT rounds | mean_patch |" in out and "goal in view in" in out

@@ -5,7 +5,9 @@ Held-out wrist frames (``probe/frames.py``) are encoded by three encoders: the p
 the training loop's ``TTTHook`` on the fitting frames. For the cls token and for the mean of the patch
 tokens, ridge regressions (penalty chosen on a validation split of the fitting frames, by env) predict
 whether the goal is in view, its image position (u, v; fitted and scored on frames where it is in view)
-and the task part of the oracle state. Scores are R^2 on frames of other episodes (another env seed).
+and the task part of the oracle state. Scores are R^2 on frames of other episodes (another env seed). A last
+row probes the raw pixels, averaged over a ``pixel_grid`` x ``pixel_grid`` grid: what a linear read-out finds
+with no encoder at all.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from ttt_mc._paths import config_dir
 from ttt_mc.envs import make_env
 from ttt_mc.models import MaskedAutoencoderViT, build_mae
-from ttt_mc.probe.features import FEATURES, encoder_features
+from ttt_mc.probe.features import FEATURES, encoder_features, pixel_features
 from ttt_mc.probe.frames import ProbeFrames, collect_probe_frames
 from ttt_mc.probe.ridge import RidgeProbe, fit_ridge, r2_score
 from ttt_mc.ttt import TTTHook
@@ -101,7 +103,8 @@ def adapted_copy(
 
 
 def run(cfg: DictConfig) -> dict[tuple[str, str], ProbeScores]:
-    """Collect frames, build the three encoders, probe each feature; print and return the table."""
+    """Collect frames, build the three encoders, probe each feature and the raw pixels; print and return the
+    table."""
     if cfg.frames < 4 * MIN_FRAMES or cfg.test_frames < MIN_FRAMES:
         raise ValueError(
             f"need frames >= {4 * MIN_FRAMES} and test_frames >= {MIN_FRAMES}, got {cfg.frames}, {cfg.test_frames}"
@@ -130,6 +133,10 @@ def run(cfg: DictConfig) -> dict[tuple[str, str], ProbeScores]:
         feats = {split: encoder_features(mae.encoder, f.pixels, autocast=cfg.autocast) for split, f in frames.items()}
         for feature in FEATURES:
             table[name, feature] = probe_scores({s: v[feature] for s, v in feats.items()}, frames)
+    grid = cfg.pixel_grid
+    table["raw pixels", f"{grid}x{grid} mean"] = probe_scores(
+        {split: pixel_features(f.pixels, grid) for split, f in frames.items()}, frames
+    )
     print_table(table, frames["test"], cfg)
     return table
 

@@ -1,8 +1,10 @@
-"""Frozen encoder features for probing: the cls token and the mean of the patch tokens, both after the final norm."""
+"""Features for probing: a frozen encoder's cls token and mean patch token (after its final norm), and the raw
+pixels averaged down to a coarse grid, the reference of what a linear read-out finds without an encoder."""
 
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 
 from ttt_mc.models import ViTEncoder, encoder_autocast, normalize_pixels
 
@@ -27,3 +29,9 @@ def encoder_features(
         out["mean_patch"].append(tokens[:, 1:].mean(1))
     encoder.train(was_training)
     return {name: torch.cat(parts) for name, parts in out.items()}
+
+
+def pixel_features(pixels: torch.Tensor, grid: int = 16) -> torch.Tensor:
+    """uint8 frames (N, 3, H, W) -> (N, 3 * grid * grid) float32: each channel averaged over a grid x grid
+    partition of the image (the goal sphere, a few pixels wide at 64 px, stays a visible blob)."""
+    return F.adaptive_avg_pool2d(pixels.float() / 255.0, grid).flatten(1)
