@@ -189,6 +189,14 @@ def steps_axis(ax, largest: float) -> None:
     ax.set_xlabel(f"environment steps ({unit})" if unit else "environment steps")
 
 
+def _curve_panel(ax, title: str, ylabel: str, largest_steps: float, ylim: tuple | None = None) -> None:
+    """Title, labels, steps axis, grid and legend of one learning-curve panel."""
+    ax.set(title=title, ylabel=ylabel, ylim=ylim)
+    steps_axis(ax, largest_steps)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left")
+
+
 def _figure(n_panels: int, width: float = 4.2, height: float = 3.3):
     import matplotlib
 
@@ -277,19 +285,13 @@ class Report:
                     row.append(returns.plain(1))
                 evaluated = [run.final_eval_success for run in members if not np.isnan(run.final_eval_success)]
                 rows.append([*row, self.estimate(evaluated).percent() if evaluated else "—"])
-            ax.set(title=setting, ylabel="success rate (%)", ylim=(-2, 102))
             largest = max(run.frames[-1] for run in runs)
-            steps_axis(ax, largest)
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=8, loc="upper left")
+            _curve_panel(ax, setting, "success rate (%)", largest, ylim=(-2, 102))
             if with_returns:
                 return_ax = return_axes[index]
                 for label, members, curve in self._curves(runs, lambda run: run.episode_return):
                     self._plot(return_ax, label, members, curve)
-                return_ax.set(title=setting, ylabel="episode return")
-                steps_axis(return_ax, largest)
-                return_ax.grid(alpha=0.3)
-                return_ax.legend(fontsize=8, loc="upper left")
+                _curve_panel(return_ax, setting, "episode return", largest)
         self.image(fig, "fig3_success_vs_steps.png", "success rate against environment steps")
         if with_returns:
             self.image(return_fig, "fig3_return_vs_steps.png", "episode return against environment steps")
