@@ -12,9 +12,10 @@ from ttt_mc._paths import config_dir
 from ttt_mc.envs import make_env
 from ttt_mc.envs.camera import project_to_image
 from ttt_mc.envs.sim import load_render_state
+from ttt_mc.models import build_mae
 from ttt_mc.probe import collect_probe_frames, fit_ridge, r2_score
 from ttt_mc.probe.__main__ import run
-from ttt_mc.probe.features import pixel_features
+from ttt_mc.probe.features import encoder_features, pixel_features
 
 
 def planted(n, dim=40, targets=2, seed=0):
@@ -121,7 +122,20 @@ def test_probe_cli_prints_a_row_per_encoder_and_feature(capsys):
             ],
         )
     table = run(cfg)
-    assert [key[1] for key in table] == ["cls", "mean_patch"] * 3 + ["16x16 mean"]
+    assert [key[1] for key in table] == ["cls", "mean_patch", "patch_grid"] * 3 + ["16x16 mean"]
     assert all(0.0 <= s.in_view_accuracy <= 1.0 and math.isfinite(s.task_state_r2) for s in table.values())
     out = capsys.readouterr().out
     assert "| builtin + 1 TTT rounds | mean_patch |" in out and "goal in view in" in out
+
+
+def test_patch_grid_keeps_each_token_in_its_place_and_averages_to_the_mean_patch():
+    torch.manual_seed(0)
+    encoder = build_mae("vit_tiny", None, img_size=32).encoder
+    frames = torch.randint(0, 256, (3, 3, 32, 32), dtype=torch.uint8)
+    features = encoder_features(encoder, frames, autocast=False)
+    patches = features["patch_grid"].reshape(3, 4, 192)  # 32 px / patch 16: a 2 x 2 grid
+    assert torch.allclose(patches.mean(1), features["mean_patch"], atol=1e-5)
+    frames[1, :, :16, :16] = 0  # frame 1's top-left patch only: attention spreads it, but it moves most there
+    changed = encoder_features(encoder, frames, autocast=False)["patch_grid"].reshape(3, 4, 192)
+    assert torch.equal(changed[[0, 2]], patches[[0, 2]])
+    assert (changed[1, 0] - patches[1, 0]).abs().max() > (changed[1, 1:] - patches[1, 1:]).abs().max()

@@ -2,12 +2,12 @@
 
 Held-out wrist frames (``probe/frames.py``) are encoded by three encoders: the packaged one
 (``encoder.checkpoint``), a randomly initialised one, and the packaged one after ``ttt.rounds`` rounds of
-the training loop's ``TTTHook`` on the fitting frames. For the cls token and for the mean of the patch
-tokens, ridge regressions (penalty chosen on a validation split of the fitting frames, by env) predict
-whether the goal is in view, its image position (u, v; fitted and scored on frames where it is in view)
-and the task part of the oracle state. Scores are R^2 on frames of other episodes (another env seed). A last
-row probes the raw pixels, averaged over a ``pixel_grid`` x ``pixel_grid`` grid: what a linear read-out finds
-with no encoder at all.
+the training loop's ``TTTHook`` on the fitting frames. For the cls token, the mean of the patch tokens and
+all patch tokens side by side (``patch_grid``), ridge regressions (penalty chosen on a validation split of
+the fitting frames, by env) predict whether the goal is in view, its image position (u, v; fitted and
+scored on frames where it is in view) and the task part of the oracle state. Scores are R^2 on frames of
+other episodes (another env seed). A last row probes the raw pixels, averaged over a ``pixel_grid`` x
+``pixel_grid`` grid: what a linear read-out finds with no encoder at all.
 """
 
 from __future__ import annotations

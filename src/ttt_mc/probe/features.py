@@ -1,5 +1,6 @@
-"""Features for probing: a frozen encoder's cls token and mean patch token (after its final norm), and the raw
-pixels averaged down to a coarse grid, the reference of what a linear read-out finds without an encoder."""
+"""Features for probing: a frozen encoder's cls token, mean patch token and all patch tokens side by side (after
+its final norm), and the raw pixels averaged down to a coarse grid, the reference of what a linear read-out finds
+without an encoder. The patch grid keeps where each token sits, which the cls and the mean may or may not carry."""
 
 from __future__ import annotations
 
@@ -8,14 +9,15 @@ import torch.nn.functional as F
 
 from ttt_mc.models import ViTEncoder, encoder_autocast, normalize_pixels
 
-FEATURES = ("cls", "mean_patch")
+FEATURES = ("cls", "mean_patch", "patch_grid")
 
 
 @torch.no_grad()
 def encoder_features(
     encoder: ViTEncoder, pixels: torch.Tensor, batch_size: int = 256, autocast: bool = True
 ) -> dict[str, torch.Tensor]:
-    """uint8 frames (N, 3, H, W) -> {"cls": (N, D), "mean_patch": (N, D)} float32, in eval mode."""
+    """uint8 frames (N, 3, H, W) -> {"cls": (N, D), "mean_patch": (N, D), "patch_grid": (N, P * D)} float32, in
+    eval mode (P patches in row-major grid order)."""
     was_training = encoder.training
     encoder.eval()
     device = next(encoder.parameters()).device
@@ -27,6 +29,7 @@ def encoder_features(
         tokens = tokens.float().cpu()
         out["cls"].append(tokens[:, 0])
         out["mean_patch"].append(tokens[:, 1:].mean(1))
+        out["patch_grid"].append(tokens[:, 1:].flatten(1))
     encoder.train(was_training)
     return {name: torch.cat(parts) for name, parts in out.items()}
 
