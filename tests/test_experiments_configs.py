@@ -29,7 +29,7 @@ def expand(experiment: str, *overrides: str) -> tuple[object, list[list[str]]]:
         ("paper_fig4", 4 * 3 * 2 * 3, "paper", {"task", "task.env.distractor", "method", "seed"}),
         ("paper_fig5", 4 * 4 * 2 * 3, "paper", {"task", "task.env.object", "method", "seed"}),
         ("paper_ttt_lr", 4 * 3 * 3, "paper", {"task", "method", "method.ttt.lr", "seed"}),
-        ("cpu_reach", 2 * 3, "cpu", {"task", "method", "seed"}),
+        ("cpu_reach", 2 * 3, "cpu_long", {"task", "method", "seed"}),
     ],
 )
 def test_experiment_expands_to_its_grid(experiment, runs, scale, swept):
