@@ -72,3 +72,9 @@ def test_slurm_launcher_config_composes():
     slurm = launcher("hydra/launcher=slurm")
     assert "submitit" in slurm._target_ and slurm.gpus_per_node == 1
     assert slurm.submitit_folder.startswith("runs/multirun/")
+
+
+def test_cpu_reach_runs_seed_by_seed_so_a_stopped_grid_compares_the_methods_on_the_same_seeds():
+    _, jobs = expand("cpu_reach")
+    order = [(job_dict["seed"], job_dict["method"]) for job_dict in (dict(o.split("=") for o in job) for job in jobs)]
+    assert order == [("0", "mvp"), ("0", "ttt"), ("1", "mvp"), ("1", "ttt"), ("2", "mvp"), ("2", "ttt")]

@@ -15,5 +15,5 @@ hydra:
   sweeper:
     params:
       task: franka_reach
-      method: mvp,ttt
-      seed: 0,1,2
+      seed: 0,1,2   # before method: the grid runs seed by seed (mvp, ttt, then the next seed), so a grid
+      method: mvp,ttt   # stopped half-way still compares the two methods on the same seeds
