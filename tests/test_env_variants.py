@@ -11,6 +11,7 @@ from PIL import Image
 from ttt_mc.envs import gallery, make_env
 from ttt_mc.envs.assets import objects
 from ttt_mc.envs.pixmc_env import build_model
+from ttt_mc.envs.shifts import SHIFT_VALUES, one_at_a_time, task_shifts
 from ttt_mc.envs.tasks import TASKS
 
 
@@ -196,11 +197,25 @@ def test_swapped_object_rests_and_uses_its_own_rest_height(kind: str) -> None:
 # --- gallery ---
 
 
-def test_gallery_lists_each_option_value_once() -> None:
-    assert gallery.variants(()) == [{}]
-    listed = gallery.variants(("object", "distractor", "not_pictured"))
+def test_shift_suites_list_each_option_value_once() -> None:
+    assert one_at_a_time({}) == [{}]
+    listed = one_at_a_time(TASKS["kuka_move"].shift_values)
     assert listed[0] == {} and len(listed) == 1 + 4 + 3
     assert {"object": "banana"} in listed and {"distractor": "size"} in listed
+    assert one_at_a_time({"lighting": ("dim", "bright"), "background": ("white",)}, first_only=True) == [
+        {},
+        {"lighting": "dim"},
+        {"background": "white"},
+    ]
+
+
+def test_every_task_takes_every_shift_of_its_suite() -> None:
+    for name, task in TASKS.items():
+        shifts = task_shifts(task)
+        assert set(SHIFT_VALUES) <= set(shifts) and set(task.shift_values) <= set(task.options), name
+        assert ("goal_color" in shifts) == name.endswith("_reach"), name
+    for options in one_at_a_time(task_shifts(TASKS["franka_reach"]))[1:]:  # each builds (no rendering)
+        make_env("franka_reach", 1, pixels=False, **options).close()
 
 
 def test_gallery_writes_both_views_per_variant_and_a_sheet(tmp_path) -> None:

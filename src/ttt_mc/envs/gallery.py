@@ -18,27 +18,16 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from ttt_mc.envs import TASK_NAMES, make_env
-from ttt_mc.envs.assets.objects import DISTRACTOR_KINDS, OBJECT_KINDS
 from ttt_mc.envs.render import FrameRenderer
-from ttt_mc.envs.shifts import REACH_SHIFT_VALUES, SHIFT_VALUES
+from ttt_mc.envs.shifts import one_at_a_time, task_shifts
 from ttt_mc.envs.tasks import TASKS
 
-VARIANT_VALUES = {"object": tuple(k for k in OBJECT_KINDS if k != "cube"), "distractor": DISTRACTOR_KINDS}
-TASK_VARIANT_VALUES = {"franka_reach": REACH_SHIFT_VALUES, "kuka_reach": REACH_SHIFT_VALUES}  # others: VARIANT_VALUES
 SHIFT_TASK = "franka_reach"
 VIEWS = ("wrist", "overview")
 SHEET_THUMB = 112  # contact-sheet thumbnail size (px)
 LABEL_HEIGHT = 14
 OVERVIEW_LOOKAT = (0.55, 0.0, 0.5)
 OVERVIEW_DISTANCE, OVERVIEW_AZIMUTH, OVERVIEW_ELEVATION = 1.9, 135.0, -30.0  # metres, degrees
-
-
-def variants(task_options: tuple[str, ...], values: dict = VARIANT_VALUES) -> list[dict[str, str]]:
-    """The plain task, then one variant per value of each option the task supports (one option at a time).
-
-    Options without entries in ``values`` are not pictured.
-    """
-    return [{}] + [{opt: v} for opt in task_options if opt in values for v in values[opt]]
 
 
 def variant_label(task: str, options: dict[str, str]) -> str:
@@ -98,7 +87,7 @@ def write_gallery(out: Path, size: int = 224, seed: int = 0, tasks: list[str] | 
     for task in tasks or TASK_NAMES:
         if task not in TASKS:
             raise ValueError(f"unknown task {task!r}; valid names: {sorted(TASKS)}")
-        for options in variants(tuple(TASKS[task].options), TASK_VARIANT_VALUES.get(task, VARIANT_VALUES)):
+        for options in one_at_a_time(TASKS[task].shift_values):
             rows.append(save_variant(out, task, options, size, seed, written))
     plain = [(label, views) for label, views in rows if label in TASKS]
     written.append(out / "tasks.png")
@@ -124,9 +113,7 @@ def write_shift_gallery(out: Path, size: int = 224, seed: int = 0) -> list[Path]
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     rows = [(SHIFT_TASK, render_variant(SHIFT_TASK, {}, size, seed))]
-    for options in variants(tuple(SHIFT_VALUES) + tuple(REACH_SHIFT_VALUES), {**SHIFT_VALUES, **REACH_SHIFT_VALUES})[
-        1:
-    ]:
+    for options in one_at_a_time(task_shifts(TASKS[SHIFT_TASK]))[1:]:
         rows.append(save_variant(out, SHIFT_TASK, options, size, seed, written))
     written.append(out / "shifts.png")
     save_png(contact_sheet(rows, cols=4), written[-1])

@@ -12,18 +12,21 @@ plain task's. All values are named presets, so that results can be grouped by th
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping
-from typing import NamedTuple
+from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, NamedTuple
 
 import mujoco
 import numpy as np
 
 from ttt_mc.envs import constants as C
 from ttt_mc.envs.robot import RobotDescription
-from ttt_mc.envs.tasks.base import TaskSpec, uniform_around
+from ttt_mc.envs.sim import uniform_around
+
+if TYPE_CHECKING:  # tasks import these options: at run time this module must not import tasks
+    from ttt_mc.envs.tasks.base import TaskSpec
 
 SceneEdit = Callable[[mujoco.MjSpec], None]
-TaskOption = Callable[[TaskSpec, object], TaskSpec]
+TaskOption = Callable[["TaskSpec", object], "TaskSpec"]
 
 
 class Lighting(NamedTuple):
@@ -277,3 +280,15 @@ def reach_options(center: tuple[float, ...], half_range: tuple[float, ...]) -> d
 
 
 REACH_SHIFT_VALUES = {"goal_color": tuple(GOAL_COLORS), "distractor": REACH_DISTRACTORS}
+
+
+# --- suites ----------------------------------------------------------------------------------------------------
+def task_shifts(task: TaskSpec) -> dict[str, tuple[str, ...]]:
+    """Every shift ``task`` takes, with its named values: the scene shifts and the task's own (``shift_values``)."""
+    return {**SHIFT_VALUES, **task.shift_values}
+
+
+def one_at_a_time(values: Mapping[str, Sequence[str]], first_only: bool = False) -> list[dict[str, str]]:
+    """The plain scene (``{}``), then each option at each of its values (its first only: ``first_only``), one
+    option at a time: the conditions a shift suite evaluates and the gallery pictures."""
+    return [{}] + [{option: value} for option, named in values.items() for value in named[: 1 if first_only else None]]

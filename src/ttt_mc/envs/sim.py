@@ -190,3 +190,11 @@ def _qpos_width(joint_type: int) -> int:
 
 def _dof_width(joint_type: int) -> int:
     return {int(mujoco.mjtJoint.mjJNT_FREE): 6, int(mujoco.mjtJoint.mjJNT_BALL): 3}.get(int(joint_type), 1)
+
+
+def uniform_around(
+    rng: np.random.Generator, center: tuple[float, ...], half_range: tuple[float, ...], n: int
+) -> np.ndarray:
+    """(n, d) samples of center + U(-half_range, half_range), independent per axis (PixMC's reset deltas)."""
+    c, h = np.asarray(center), np.asarray(half_range)
+    return c + rng.uniform(-1.0, 1.0, size=(n, len(c))) * h

@@ -134,7 +134,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         out = Path(settings.out) if settings.out is not None else (folder or Path("runs") / "scripted") / "eval"
         from ttt_mc.evaluation.evaluate import evaluate
 
-        summary = evaluate(cfg, settings, out, output_name(settings, scene), checkpoint)
+        summary = evaluate(cfg, settings, out, output_name(settings, scene), checkpoint, shift=scene)
     except (EvaluationError, ValueError, FileNotFoundError) as error:
         print(f"ttt_mc.evaluate: {error}", file=sys.stderr)
         return 2

@@ -7,6 +7,7 @@ that knows the checkpoint's layout.
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -86,8 +87,24 @@ def deployment_adapter(settings: DictConfig, mae: MaskedAutoencoderViT | None, a
     )
 
 
-def evaluate(cfg: DictConfig, settings: DictConfig, out: Path, name: str, checkpoint: Path | None) -> dict:
-    """Run ``settings.episodes`` episodes; write ``out/<name>.csv``, ``.json`` (returned) and ``.gif``."""
+def shift_label(shift: Mapping[str, object] | None) -> str:
+    """The scene overrides an evaluation ran under, as one label: ``lighting=dim``; ``none`` for the run's scene."""
+    return ",".join(f"{key}={value}" for key, value in sorted((shift or {}).items())) or "none"
+
+
+def evaluate(
+    cfg: DictConfig,
+    settings: DictConfig,
+    out: Path,
+    name: str,
+    checkpoint: Path | None,
+    shift: Mapping[str, object] | None = None,
+) -> dict:
+    """Run ``settings.episodes`` episodes; write ``out/<name>.csv``, ``.json`` (returned) and ``.gif``.
+
+    ``shift``: the scene overrides ``cfg`` already carries on top of the run's own scene; the summary names them
+    (``shift``), so that results can be grouped by condition.
+    """
     torch.set_num_threads(settings.threads)
     cfg = evaluation_config(cfg, settings)
     device = resolve_device(settings.device)
@@ -120,6 +137,7 @@ def evaluate(cfg: DictConfig, settings: DictConfig, out: Path, name: str, checkp
         "task": cfg.task.name,
         "method": cfg.method.name if settings.policy == "trained" else "scripted",
         "task_config": OmegaConf.to_container(cfg.task, resolve=True),
+        "shift": shift_label(shift),
         "checkpoint": None if checkpoint is None else str(checkpoint),
         "deterministic": bool(settings.deterministic),
         "seed": settings.seed,

@@ -10,7 +10,7 @@ runs apart (:data:`RUN_FIELDS`: task, method, seed, learning rates, scale, shift
   settings it ran with) beside ``eval/<name>.csv`` (one row per episode). Summaries are JSON or YAML files
   holding a ``success_rate`` (a mapping, or a list of them) and CSVs with a ``success_rate`` column (a row
   each); a per-episode CSV (a ``success`` column) without a summary of the same name is summarised here. The
-  condition an evaluation ran under (:data:`EVAL_FIELDS`: task, distractor, object, adapt) is taken from the
+  condition an evaluation ran under (:data:`EVAL_FIELDS`: task, distractor, object, adapt, shift) is taken from the
   summary, then from a ``config.yaml`` beside it, then from ``key=value`` parts of its path below ``eval/``.
   Summary fields named like a run's identity (``seed``, ``method``: the evaluation's own) get an ``eval_``
   prefix.
@@ -64,6 +64,7 @@ EVAL_FIELDS: dict[str, tuple[str, ...]] = {
         "object",
     ),
     "adapt": ("adapt.mode", "adapt"),
+    "eval_shift": ("eval_shift", "shift"),  # the scene overrides of the evaluation: "lighting=dim", "none"
 }
 SKIPPED_SUMMARY_KEYS = ("task_config", "task", "files")  # the full task config and the files written
 EPISODE_MEASURES = {"success": "success_rate", "return": "mean_return", "length": "mean_length"}

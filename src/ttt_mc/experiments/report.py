@@ -7,6 +7,7 @@ Sections (each skipped, with a line saying why, when the sweep has no data for i
   interval. The table beside it gives the final success rate of each method.
 - Fig. 4 / Fig. 5: success under each distractor / each object, from the evaluations under ``RUN/eval/``,
   with and without deployment-time TTT (``adapt``).
+- The shift suite (``python -m ttt_mc.shift_suite``): success and return under each test-time shift, the same way.
 - Table 1: wall-clock time of each method at equal environment steps (the most steps every run reached).
 - Section 4.1: final success of TTT at each TTT learning rate.
 """
@@ -28,6 +29,7 @@ from ttt_mc.experiments.stats import iqm, stratified_bootstrap_ci
 METHOD_ORDER = ("oracle", "mvp", "ttt")
 COLORS = {"oracle": "tab:gray", "mvp": "tab:blue", "ttt": "tab:red"}
 LR_COLORS = ("tab:red", "tab:orange", "tab:purple", "tab:brown", "tab:pink")
+ROTATE_TICKS_ABOVE = 6  # categories in a bar panel beyond which their labels are turned
 VARIANT_COLORS = ("tab:green", "tab:olive", "tab:cyan", "black")  # oracle_goal references beside the oracle
 
 
@@ -389,32 +391,45 @@ class Report:
                     "distractor": _optional(row.get("eval_distractor")) or run.distractor,
                     "object": _optional(row.get("eval_object")) or run.object,
                     "adapt": _optional(row.get("adapt")) or "off",
+                    "shift": _optional(row.get("eval_shift")),
                     "success": float(row["success_rate"]),
+                    "return": _float(row.get("mean_return")),
                 }
             )
         return records
 
-    def section_shift(self, field: str, title: str, figure: str) -> None:
-        """Bars of success under each value of ``field`` (distractor / object), methods x adapt modes."""
+    @staticmethod
+    def _category(record: dict, field: str) -> str | None:
+        """Where ``record`` goes in the section of ``field`` (a distractor, an object, or the suite's ``shift``
+        label), or None: an evaluation under some other shift is not a "none" of this one."""
+        shift = record["shift"]
+        if field == "shift":
+            return shift
+        if shift not in (None, "none") and not shift.startswith(f"{field}="):
+            return None
+        if record["object" if field == "distractor" else "distractor"]:
+            return None
+        return record[field] or "none"
+
+    def section_shift(self, field: str, title: str, figure: str, missing: str) -> None:
+        """Bars of success under each value of ``field``, methods x adapt modes; the table adds mean return."""
         self.lines += [f"## {title}", ""]
-        other = "object" if field == "distractor" else "distractor"
-        records = [r for r in self._eval_records() if not r[other]]
-        if not any(r[field] for r in records):
-            self.lines += [
-                f"Skipped: no evaluation with a `{field}` variant in this sweep (`python -m ttt_mc.evaluate` "
-                f"with `task.{field}=...` writes them into each run's `eval/`).",
-                "",
-            ]
+        records = [(category, r) for r in self._eval_records() if (category := self._category(r, field))]
+        if not any(category != "none" for category, _ in records):
+            self.lines += [f"Skipped: {missing}", ""]
             return
-        # (task, value of field or "none", label, adapt) -> run -> its success rates under that condition
-        cells: dict[tuple, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
-        for r in records:
-            cells[(r["task"], r[field] or "none", r["label"], r["adapt"])][r["run"]].append(r["success"])
-        estimates = {
-            key: self.estimate(np.mean(values) for values in per_run.values()) for key, per_run in cells.items()
-        }
-        tasks = sorted({r["task"] for r in records if r[field]})
-        fig, axes = _figure(len(tasks), width=5.0)
+        # (task, category, label, adapt) -> run -> its (success, return) under that condition
+        cells: dict[tuple, dict[str, list[tuple[float, float]]]] = defaultdict(lambda: defaultdict(list))
+        for category, r in records:
+            cells[(r["task"], category, r["label"], r["adapt"])][r["run"]].append((r["success"], r["return"]))
+        estimates, returns = {}, {}
+        for key, per_run in cells.items():
+            means = np.array([np.mean(values, axis=0) for values in per_run.values()])
+            estimates[key], returns[key] = self.estimate(means[:, 0]), self.estimate(means[:, 1])
+        tasks = sorted({r["task"] for category, r in records if category != "none"})
+        widest = max(len({key[1] for key in estimates if key[0] == task}) for task in tasks)
+        rotated = widest > ROTATE_TICKS_ABOVE  # long shift labels: turned, with room below for them
+        fig, axes = _figure(len(tasks), width=max(5.0, 0.55 * widest), height=5.0 if rotated else 3.3)
         rows = []
         for ax, task in zip(axes, tasks, strict=True):
             mine = {key[1:]: est for key, est in estimates.items() if key[0] == task}
@@ -422,14 +437,20 @@ class Report:
             series = sorted({(label, adapt) for _, label, adapt in mine}, key=lambda s: (_order(s[0]), s[1] != "off"))
             self._bars(ax, categories, series, mine)
             ax.set(title=task, xlabel=field)
-            rows += [[task, *key, str(est.n), est.percent()] for key, est in sorted(mine.items())]
+            if rotated:
+                ax.tick_params(axis="x", labelrotation=60)
+            rows += [
+                [task, *key, str(est.n), est.percent(), returns[(task, *key)].plain()]
+                for key, est in sorted(mine.items())
+            ]
         self.image(fig, figure, title)
         self.lines += [
             "Bars: IQM across seeds of each policy's evaluation success rate, with 95 % stratified-bootstrap "
             "intervals; hatched bars adapt the encoder at deployment (`adapt`).",
             "",
         ]
-        self.lines += _table(["task", field, "method", "adapt", "seeds", "success % (IQM [95 % CI])"], rows)
+        header = ["task", field, "method", "adapt", "seeds", "success % (IQM [95 % CI])", "mean return (IQM [95 % CI])"]
+        self.lines += _table(header, rows)
 
     def _bars(self, ax, categories: list[str], series: list[tuple[str, str]], estimates: dict[tuple, Estimate]):
         """Grouped bars: one group per category, one bar per (label, adapt) series, 95 % intervals as errors."""
@@ -466,8 +487,23 @@ class Report:
             "",
         ]
         self.section_learning_curves()
-        self.section_shift("distractor", "Success under each distractor (Fig. 4)", "fig4_distractors.png")
-        self.section_shift("object", "Success with each object (Fig. 5)", "fig5_objects.png")
+        for field, title, figure in (
+            ("distractor", "Success under each distractor (Fig. 4)", "fig4_distractors.png"),
+            ("object", "Success with each object (Fig. 5)", "fig5_objects.png"),
+        ):
+            self.section_shift(
+                field,
+                title,
+                figure,
+                f"no evaluation with a `{field}` variant in this sweep (`python -m ttt_mc.evaluate` with "
+                f"`task.env.{field}=...`, or `python -m ttt_mc.shift_suite`, writes them into each run's `eval/`).",
+            )
+        self.section_shift(
+            "shift",
+            "Success under each test-time shift",
+            "shift_suite.png",
+            "no evaluation of the shift suite in this sweep (`python -m ttt_mc.shift_suite SWEEP`).",
+        )
         self.section_wall_clock()
         self.section_lr_ablation()
         return atomic_write_bytes(self.out, "\n".join(self.lines).encode())

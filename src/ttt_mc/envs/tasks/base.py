@@ -57,6 +57,8 @@ class TaskSpec:
     failure: Condition | None = None  # task-specific termination (object drop); arm contact/timeout are common
     # Task-specific make_env options: name -> function returning the task with that option applied (variants).
     options: Mapping[str, Callable[[TaskSpec, object], TaskSpec]] = field(default_factory=dict)
+    # Those options that are test-time shifts, with their named values (``shifts.shift_suite`` evaluates each).
+    shift_values: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if list(self.reward_scales) != list(self.reward_terms):
@@ -84,14 +86,6 @@ class TaskSpec:
                 raise ValueError(f"reward scale {name!r} must be a finite number, got {value!r}")
         scales = {**self.reward_scales, **{name: float(value) for name, value in overrides.items()}}
         return dataclasses.replace(self, reward_scales=scales)
-
-
-def uniform_around(
-    rng: np.random.Generator, center: tuple[float, ...], half_range: tuple[float, ...], n: int
-) -> np.ndarray:
-    """(n, d) samples of center + U(-half_range, half_range), independent per axis (PixMC's reset deltas)."""
-    c, h = np.asarray(center), np.asarray(half_range)
-    return c + rng.uniform(-1.0, 1.0, size=(n, len(c))) * h
 
 
 def grasp_midpoint(sim: BatchSim) -> np.ndarray:

@@ -41,8 +41,8 @@ from ttt_mc.envs.assets import cabinet, objects
 from ttt_mc.envs.assets.franka import add_franka
 from ttt_mc.envs.assets.kuka import add_kuka_self_colliding
 from ttt_mc.envs.robot import RobotDescription
-from ttt_mc.envs.sim import BatchSim
-from ttt_mc.envs.tasks.base import RewardTerm, TaskSpec, action_penalty, fingertips, inverse_tip_dists, uniform_around
+from ttt_mc.envs.sim import BatchSim, uniform_around
+from ttt_mc.envs.tasks.base import RewardTerm, TaskSpec, action_penalty, fingertips, inverse_tip_dists
 from ttt_mc.envs.tasks.pick import fingertip_state
 
 CABINET_POS_DELTA = (0.075, 0.075, 0.05)  # spec: cabinet_pos_delta

@@ -24,9 +24,9 @@ import mujoco
 import numpy as np
 
 from ttt_mc.envs.assets.scene import add_goal
-from ttt_mc.envs.sim import BatchSim
+from ttt_mc.envs.sim import BatchSim, uniform_around
 from ttt_mc.envs.tasks import pick
-from ttt_mc.envs.tasks.base import SuccessRule, TaskSpec, uniform_around
+from ttt_mc.envs.tasks.base import SuccessRule, TaskSpec
 from ttt_mc.envs.tasks.pick import ObjectScene, PickRobot, dropped, fingertip_state, object_options, object_pos
 
 GOAL_INIT = (0.5, 0.0, 0.7)  # spec: goal_pos_init (both robots)
@@ -76,6 +76,7 @@ def move_task(robot: MoveRobot, scene: ObjectScene | None = None) -> TaskSpec:
         task_state=task_state,
         failure=dropped(scene, robot.pick.drop_threshold),
         options=object_options(lambda s: move_task(robot, s), scene),
+        shift_values=pick.OBJECT_SHIFT_VALUES,
     )
 
 

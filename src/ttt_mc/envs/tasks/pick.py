@@ -169,6 +169,13 @@ def dropped(scene: ObjectScene, threshold: float) -> Callable[[BatchSim], np.nda
     return lambda sim: scene.z0 - object_pos(sim)[:, 2] > threshold
 
 
+# PixMC's test-time variants of Pick and Move (Figs. 4 and 5): the objects other than the cube, the distractors.
+OBJECT_SHIFT_VALUES = {
+    "object": tuple(kind for kind in objects.OBJECT_KINDS if kind != "cube"),
+    "distractor": objects.DISTRACTOR_KINDS,
+}
+
+
 def object_options(build: Callable[[ObjectScene], TaskSpec], scene: ObjectScene) -> dict:
     """make_env options ``object`` and ``distractor``: rebuild the task with that ``scene`` field replaced."""
     return {
@@ -201,6 +208,7 @@ def pick_task(robot: PickRobot, scene: ObjectScene | None = None) -> TaskSpec:
         task_state=task_state,
         failure=dropped(scene, robot.drop_threshold),
         options=object_options(lambda s: pick_task(robot, s), scene),
+        shift_values=OBJECT_SHIFT_VALUES,
     )
 
 

@@ -29,9 +29,9 @@ from ttt_mc.envs.assets.kuka import add_kuka
 from ttt_mc.envs.assets.scene import add_goal, add_table
 from ttt_mc.envs.camera import project_to_image
 from ttt_mc.envs.robot import RobotDescription
-from ttt_mc.envs.shifts import reach_options
-from ttt_mc.envs.sim import BatchSim
-from ttt_mc.envs.tasks.base import TaskSpec, action_penalty, grasp_midpoint, uniform_around
+from ttt_mc.envs.shifts import REACH_SHIFT_VALUES, reach_options
+from ttt_mc.envs.sim import BatchSim, uniform_around
+from ttt_mc.envs.tasks.base import TaskSpec, action_penalty, grasp_midpoint
 
 GOAL_DELTA = (0.2, 0.3, 0.2)  # spec: goal_pos_delta (both robots)
 DIST_EPS = 0.04
@@ -91,6 +91,7 @@ def reach_task(robot: ReachRobot) -> TaskSpec:
         success=lambda sim: goal_dist(sim) <= BONUS_RADIUS,
         task_state=task_state,
         options={**reach_options(robot.goal_init, GOAL_DELTA), "oracle_goal": oracle_goal},
+        shift_values=REACH_SHIFT_VALUES,
     )
 
 

@@ -1,0 +1,77 @@
+"""``python -m ttt_mc.shift_suite``: every finished run of a sweep under each shift, resumable, then reported."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from ttt_mc._paths import config_dir
+from ttt_mc.envs.shifts import SHIFT_VALUES
+from ttt_mc.evaluation.cli import EvaluationError
+from ttt_mc.experiments.collect import collect
+from ttt_mc.experiments.report import write_report
+from ttt_mc.experiments.shift_suite import main, run_suite, suite_jobs
+from ttt_mc.training import train
+
+TINY = [
+    "task=franka_reach",
+    "scale.num_envs=2",
+    "scale.horizon=8",
+    "scale.image_size=32",
+    "scale.num_workers=1",
+    "scale.iterations=1",
+    "ppo.epochs=1",
+    "ppo.minibatches=2",
+    "progress=false",
+]
+QUICK = ["episodes=2", "num_envs=2", "task.env.episode_length=4", "gif.enabled=false"]
+REACH_SUITE_FIRST = 1 + len(SHIFT_VALUES) + 2  # plain scene, one value per scene shift, goal colour, distractor
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    root = tmp_path_factory.mktemp("sweep")
+    with initialize_config_dir(str(config_dir()), version_base=None):
+        for method in ("mvp", "oracle"):
+            train(compose("config", overrides=[f"method={method}", *TINY]), root / f"method={method}")
+    shutil.copytree(root / "method=mvp", root / "unfinished")  # its checkpoint is at iteration 1 of 3
+    config = OmegaConf.load(root / "unfinished" / "config.yaml")
+    config.scale.iterations = 3
+    OmegaConf.save(config, root / "unfinished" / "config.yaml")
+    return root
+
+
+def test_jobs_cover_each_shift_for_finished_runs_and_only_adapt_off_without_an_encoder(sweep):
+    jobs = suite_jobs(sweep, "first", ["off", "episodic"])
+    by_run = {run: [job for job in jobs if job.run.name == run] for run in ("method=mvp", "method=oracle")}
+    assert len(by_run["method=mvp"]) == 2 * REACH_SUITE_FIRST and len(by_run["method=oracle"]) == REACH_SUITE_FIRST
+    assert {job.adapt for job in by_run["method=oracle"]} == {"off"}
+    assert not [job for job in jobs if job.run.name == "unfinished"], "a run without its last checkpoint waits"
+    assert {"camera_jitter": "small"} in [job.shift for job in by_run["method=mvp"]]
+    everything = suite_jobs(sweep, "all", ["off"])
+    assert len([job for job in everything if job.run.name == "method=oracle"]) == 1 + 15 + 4
+
+
+def test_suite_writes_one_summary_per_job_skips_them_next_time_and_the_report_draws_them(sweep, tmp_path):
+    assert run_suite(sweep, "first", ["off"], QUICK) == (2 * REACH_SUITE_FIRST, 0)
+    summary = json.loads((sweep / "method=mvp" / "eval" / "episode_length-4_lighting-dim_adapt-off.json").read_text())
+    assert summary["shift"] == "episode_length=4,lighting=dim" and summary["episodes"] == 2
+    assert run_suite(sweep, "first", ["off"], QUICK) == (0, 2 * REACH_SUITE_FIRST)
+    collect(sweep)
+    report = write_report(sweep, tmp_path / "results.md", reps=50).read_text()
+    section = report.split("## Success under each test-time shift")[1]
+    assert "episode_length=4,lighting=dim" in section and "| franka_reach | episode_length=4,goal_color=blue" in section
+    assert (tmp_path / "images" / "results" / "shift_suite.png").is_file()
+
+
+def test_bad_arguments_name_the_value(sweep, tmp_path, capsys):
+    with pytest.raises(EvaluationError, match="shifts='most'"):
+        suite_jobs(sweep, "most", ["off"])
+    assert main([str(tmp_path)]) == 2
+    assert "no finished runs below" in capsys.readouterr().err
+    assert main(["shifts=first"]) == 2
+    assert "usage: python -m ttt_mc.shift_suite SWEEP_FOLDER" in capsys.readouterr().out
