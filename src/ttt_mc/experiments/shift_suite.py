@@ -58,7 +58,7 @@ def finished_runs(sweep: Path) -> list[Path]:
 
 def suite_jobs(sweep: Path, breadth: str, adapt_modes: Sequence[str]) -> list[SuiteJob]:
     """Every evaluation of the suite over the finished runs of ``sweep``, run by run."""
-    from ttt_mc.envs.shifts import one_at_a_time, task_shifts
+    from ttt_mc.envs.shifts import one_at_a_time, task_shifts  # here: MuJoCo loads after main() sets MUJOCO_GL
     from ttt_mc.envs.tasks import TASKS
 
     if breadth not in BREADTHS:
