@@ -36,26 +36,26 @@ def test_scripted_controller_solves(name: str) -> None:
     assert success.mean() >= MIN_SUCCESS, f"{name}: scripted success {success.tolist()}"
 
 
-KUKA_BANANA = pytest.param(
-    "kuka_pick",
-    "banana",
-    marks=pytest.mark.xfail(
-        strict=True,
-        reason="the Allegro pinch cannot close on a 3.6 cm high object: its fingertips reach the table first",
-    ),
-)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    ("name", "obj"),
-    [(name, obj) for name in ("franka_pick", "kuka_pick") for obj in ("box", "can", "mug")]
-    + [("franka_pick", "banana"), KUKA_BANANA],
+    ("name", "obj"), [(name, obj) for name in ("franka_pick", "kuka_pick") for obj in ("box", "can", "mug", "banana")]
 )
 def test_scripted_controller_grasps_test_time_objects(name: str, obj: str) -> None:
     env = make_env(name, 8, pixels=False, seed=0, object=obj)
     success = run_scripted_episode(env, max_steps=300)
     assert success.mean() >= MIN_SUCCESS, f"{name} with a {obj}: scripted success {success.tolist()}"
+
+
+@pytest.mark.parametrize(("obj", "hooked"), [(None, False), ("can", False), ("banana", True)])
+def test_allegro_hooks_only_objects_too_low_for_its_finger_wall(obj, hooked) -> None:
+    """The 3.6 cm banana is hooked (walled fingertips would reach the table first): the pinch site goes to its
+    bottom, beyond it along the fingers (world -x across its middle capsule). The 6 cm cube and the can are not."""
+    env = make_env("kuka_pick", 1, pixels=False, **({"object": obj} if obj else {}))
+    policy = ScriptedController(env).policies[0]
+    assert policy.hand.hook is hooked
+    if hooked:
+        part = grasp_part(env.model, "object")
+        np.testing.assert_allclose(policy.offset, part.centre + (-C.KUKA_HOOK_SETBACK, 0.0, -part.top), atol=1e-9)
 
 
 @pytest.mark.parametrize(

@@ -70,6 +70,14 @@ KUKA_OPEN_THUMB = (1.5, 0.0, 0.0, 0.3)  # thumb rotated into opposition, not fle
 KUKA_SQUEEZE_THUMB = (1.5, 0.0, 1.3, 0.0)
 KUKA_DISTAL_RATIO = 0.3  # finger joints 2 and 3 flex this fraction of joint 1 (a slightly curled finger)
 KUKA_FINGER_WALL_GAP = 0.005  # m short of the object's far face: fingers hold there, unsaturated
+# A part of a smaller half height is hooked, not walled: the wall's fingertips reach 2.4 cm below the pinch site,
+# which for a lower part is under the table. Hooked, the fingers hold KUKA_HOOK_FINGER from the approach on (their
+# tips come down behind the part's far side) and the pinch site goes to the part's bottom, KUKA_HOOK_SETBACK beyond
+# its centre along the fingers, so that the thumb's arc, near its lowest, meets the part's near side.
+KUKA_HOOK_HALF_HEIGHT = 0.025
+KUKA_HOOK_FINGER = (0.0, 0.2, 1.3, 0.8)  # index/middle/ring joints 0..3: curled back, the fingertip level
+KUKA_HOOK_SETBACK = 0.0425  # m; mid-window: 4 to 4.75 cm grasp the banana in 48 of 48 envs (seeds 0-5)
+KUKA_HOOK_OPEN_THUMB = (1.5, 0.0, -0.25, 0.0)  # lifted: 2 cm over the site (at table height), KUKA_OPEN_THUMB 5 mm
 
 # --- rendering (docs/pixmc_spec.md §1.6) ---------------------------------------------------------------------------
 FRANKA_CAMERA_FOVY = 104.95  # square pixels, the 224x224 centre crop of a 298x224 hfov-120 sensor

@@ -13,8 +13,8 @@ The env integrates the target from its previous value, so :class:`TargetMirror` 
 Everything robot-specific comes from a :class:`~ttt_mc.envs.robot.RobotDescription`, the body carrying the
 wrist camera (the "hand") and, for grasping, a hand model: :class:`ParallelGripper` (Franka: fingertip
 midpoint, top-down, close = all fingers -1) or :class:`AllegroGrasp` (Kuka: a pinch point in front of the palm,
-fingers against thumb, see its docstring). Objects are grasped at :func:`~ttt_mc.envs.assets.objects.grasp_part`
-of their geometry, not at their bounding-box centre.
+fingers against thumb, or hooked round a low object, see its docstring). Objects are grasped at
+:func:`~ttt_mc.envs.assets.objects.grasp_part` of their geometry, not at their bounding-box centre.
 """
 
 from __future__ import annotations
@@ -320,6 +320,14 @@ class _GraspPolicy(_ArmPolicy):
         return self._act(state, pos, rot, hand, CARRY_MAX_STEP if carrying else MAX_CART_STEP)
 
 
+def held_near_top(part: GraspPart, depth: float) -> np.ndarray:
+    """Grasp offset from the object's origin: the part's centre, but never more than ``depth`` below its top (a
+    tall box is held near its top, the palm above it)."""
+    offset = part.centre.copy()
+    offset[2] = max(part.centre[2], part.top - depth)
+    return offset
+
+
 @dataclass(frozen=True)
 class ParallelGripper:
     """Franka: the fingertip midpoint is the grasp point; top-down, fingers across one of the part's axes;
@@ -331,6 +339,9 @@ class ParallelGripper:
     pre_pull: float = PRE_PULL_DISTANCE
     keep_orientation_while_pulling: bool = True
 
+    def grasp_offset(self, part: GraspPart) -> np.ndarray:
+        return held_near_top(part, self.depth)
+
     def orientation(self, current: np.ndarray, closing_axes: Sequence[Sequence[float]]) -> np.ndarray:
         return closest_frame(current, DOWN, closing_axes)
 
@@ -341,11 +352,10 @@ class ParallelGripper:
         return GRIP_CLOSE if closed else GRIP_OPEN
 
 
-def allegro_frame(closing: Sequence[float], tilt: float = C.KUKA_GRASP_TILT) -> np.ndarray:
+def allegro_frame(heading: Sequence[float], tilt: float = C.KUKA_GRASP_TILT) -> np.ndarray:
     """Mount rotation for an Allegro pinch: the palm faces down, tilted by ``tilt`` rad, and the fingers (mount
-    z) point along the horizontal ``closing`` axis, away from the robot (its base faces world -x)."""
-    a = _unit(closing)
-    a = -a if a[0] > 0 else a
+    z) point along the horizontal unit ``heading`` (:meth:`AllegroGrasp.finger_axis`)."""
+    a = np.asarray(heading, float)
     up = np.array([0.0, 0.0, 1.0])
     return mount_frame(palm=-math.sin(tilt) * a - math.cos(tilt) * up, fingers=math.cos(tilt) * a - math.sin(tilt) * up)
 
@@ -366,6 +376,12 @@ class AllegroGrasp:
     fingers that hold their position. Closing all four digits at full effort instead pushes the thumb back:
     three 0.7 Nm fingers beat one 0.7 Nm thumb and the object is shoved out of the hand.
 
+    A part of half height under ``C.KUKA_HOOK_HALF_HEIGHT`` (the banana) is *hooked* instead: walled fingertips
+    would reach the table before the part, and the thumb's arc passes some 4 cm from the pinch site, over a low part
+    at the site. The fingers are curled back (``C.KUKA_HOOK_FINGER``) before the descent, so their tips come down
+    behind the part's far side; the pinch site goes to the part's bottom, ``C.KUKA_HOOK_SETBACK`` beyond the part
+    along the fingers, where the closing thumb meets the part's near side low and pushes it into the fingertips.
+
     On a drawer handle the palm faces the cabinet and the floor at 45 deg, fingers up and forward, so the
     fingertips close behind the bar's top and the thumb under its front: pulling presses the bar into the
     fingertips rather than sliding it out of a pinch. The wrist is left free while pulling (a fixed hand
@@ -378,16 +394,33 @@ class AllegroGrasp:
     pre_pull = KUKA_PRE_PULL_DISTANCE
     keep_orientation_while_pulling = False
 
-    def __init__(self, model: mujoco.MjModel, robot: RobotDescription, half_width: float) -> None:
-        self.open = np.array([*C.KUKA_OPEN_FINGER * 3, *C.KUKA_OPEN_THUMB])
-        flex = finger_wall_flex(model, robot, half_width + C.KUKA_FINGER_WALL_GAP)
-        finger = (0.0, flex, C.KUKA_DISTAL_RATIO * flex, C.KUKA_DISTAL_RATIO * flex)
+    def __init__(self, model: mujoco.MjModel, robot: RobotDescription, half_width: float, hook: bool = False) -> None:
+        self.hook = hook
+        if hook:
+            finger, open_finger, open_thumb = C.KUKA_HOOK_FINGER, C.KUKA_HOOK_FINGER, C.KUKA_HOOK_OPEN_THUMB
+        else:
+            flex = finger_wall_flex(model, robot, half_width + C.KUKA_FINGER_WALL_GAP)
+            finger = (0.0, flex, C.KUKA_DISTAL_RATIO * flex, C.KUKA_DISTAL_RATIO * flex)
+            open_finger, open_thumb = C.KUKA_OPEN_FINGER, C.KUKA_OPEN_THUMB
+        self.open = np.array([*open_finger * 3, *open_thumb])
         self.closed = np.array([*finger * 3, *C.KUKA_SQUEEZE_THUMB])
 
+    @staticmethod
+    def finger_axis(closing_axes: Sequence[Sequence[float]]) -> np.ndarray:
+        """The part's closing axis nearest world x, pointing away from the robot (its base faces world -x): the
+        fingers' horizontal heading."""
+        axis = _unit(max(closing_axes, key=lambda a: abs(a[0])))
+        return -axis if axis[0] > 0 else axis
+
+    def grasp_offset(self, part: GraspPart) -> np.ndarray:
+        if not self.hook:
+            return held_near_top(part, self.depth)
+        offset = part.centre + C.KUKA_HOOK_SETBACK * self.finger_axis(part.closing_axes)
+        offset[2] = 2 * part.centre[2] - part.top  # the part's bottom (its geom is symmetric about its centre)
+        return offset
+
     def orientation(self, current: np.ndarray, closing_axes: Sequence[Sequence[float]]) -> np.ndarray:
-        """Fingers along the part's closing axis nearest world x (pointing away from the robot)."""
-        axis = max(closing_axes, key=lambda a: abs(a[0]))
-        return allegro_frame(axis)
+        return allegro_frame(self.finger_axis(closing_axes))
 
     def handle_orientation(self, current: np.ndarray) -> np.ndarray:
         return mount_frame(palm=(-1.0, 0.0, -1.0), fingers=(-1.0, 0.0, 1.0))
@@ -420,9 +453,10 @@ class PickPlacePolicy(_GraspPolicy):
     """Grasp the object's graspable part, then carry it so that the object's centre reaches a destination.
 
     ``destination(state)`` gives the place point: the goal height above the object (Pick) or the goal sphere
-    (Move). The grasp point is the part's centre, but never more than ``hand.depth`` below the part's top (a
-    tall box is held near its top, the palm above it). Once the object is held, the hand orientation is left
-    free: a top-down hand cannot reach the far, high goals of FrankaMove (the wrist would be out of reach).
+    (Move). The hand places its grasp point relative to the part (``hand.grasp_offset``: see
+    :func:`held_near_top`, and :class:`AllegroGrasp` for a hooked part). Once the object is held, the hand
+    orientation is left free: a top-down hand cannot reach the far, high goals of FrankaMove (the wrist would be
+    out of reach).
     """
 
     keep_orientation_while_carrying = False
@@ -438,8 +472,7 @@ class PickPlacePolicy(_GraspPolicy):
     ) -> None:
         super().__init__(model, robot, hand)
         self.object_slice, self.destination = object_slice, destination
-        self.offset = part.centre.copy()
-        self.offset[2] = max(part.centre[2], part.top - hand.depth)
+        self.offset = hand.grasp_offset(part)
         self.held_reach = float(np.linalg.norm(self.offset))
         self.closing_axes = part.closing_axes
 
@@ -500,7 +533,8 @@ def _policy_factories(model: mujoco.MjModel, robot: RobotDescription) -> dict[st
     part = grasp_part(model, OBJECT)
     # Franka oracle: left, right, object, ...; Kuka oracle: "palm", 4 tips, object, (goal), ...
     if robot.name == "kuka":
-        hand, obj, height = AllegroGrasp(model, robot, part.half_width), p + 15, PICK_GOAL_HEIGHT
+        hook = bool(part.top - part.centre[2] < C.KUKA_HOOK_HALF_HEIGHT)
+        hand, obj, height = AllegroGrasp(model, robot, part.half_width, hook), p + 15, PICK_GOAL_HEIGHT
     else:
         hand, obj, height = ParallelGripper(), p + 6, PICK_GOAL_HEIGHT
 
