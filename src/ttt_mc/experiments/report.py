@@ -495,7 +495,7 @@ class Report:
                 field,
                 title,
                 figure,
-                f"no evaluation with a `{field}` variant in this sweep (`python -m ttt_mc.evaluate` with "
+                f"no evaluation in this sweep varies `{field}` (`python -m ttt_mc.evaluate` with "
                 f"`task.env.{field}=...`, or `python -m ttt_mc.shift_suite`, writes them into each run's `eval/`).",
             )
         self.section_shift(
