@@ -61,7 +61,7 @@ def test_report_gives_the_iqm_and_interval_of_the_final_success(tmp_path):
     # equal steps: 20 iterations at 2 s (mvp) and 3 s (ttt) -> ratio 1.5
     assert re.search(r"\| franka_reach \| 0\.655 M \| ttt \| 60\.0 \[60\.0, 60\.0\] \| 1\.50 \|", text)
     assert (tmp_path / "docs" / "images" / "results" / "fig3_success_vs_steps.png").stat().st_size > 10_000
-    for absent in ("`distractor` variant", "`object` variant", "more than one `method.ttt.lr`"):
+    for absent in ("varies `distractor`", "varies `object`", "more than one `method.ttt.lr`"):
         assert absent in text  # each missing section says why it is missing
     assert not (tmp_path / "docs" / "images" / "results" / "fig4_distractors.png").exists()
     assert "deterministic evaluation" not in text  # no run evaluated itself during training
@@ -82,7 +82,7 @@ def test_report_draws_the_lr_ablation_and_the_distractor_bars(tmp_path):
     assert {"fig3_success_vs_steps.png", "fig4_distractors.png", "ttt_lr_ablation.png"} <= {
         path.name for path in images.iterdir()
     }
-    assert "ttt (lr 0.005)" in text and "`object` variant" in text
+    assert "ttt (lr 0.005)" in text and "varies `object`" in text
     assert re.search(r"\| franka_reach \| 0\.005 \| 3 \| 70\.0 \[50\.0, 90\.0\] \|", text)  # 0.5 + 0.2 s
     # distractor bars: mvp, adapt=episodic on size: 0.3 + 0.1 + 0.01 s -> 41 %
     assert re.search(r"\| franka_reach \| size \| mvp \| episodic \| 3 \| 41\.0 \[40\.0, 42\.0\] \|", text)
