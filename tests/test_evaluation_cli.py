@@ -67,7 +67,7 @@ def test_scene_shifts_reach_the_evaluation_env(trained_run):
     assert (
         summary["task_config"]["env"]["lighting"] == "dim" and summary["task_config"]["env"]["distractor"] == "sphere"
     )
-    assert summary["shift"] == "distractor=sphere,episode_length=6,lighting=dim"  # the command line's scene
+    assert summary["shift"] == "distractor=sphere,lighting=dim"  # the command line's scene, not episode_length
 
 
 def test_checkpoint_argument_and_an_explicit_name(trained_run):

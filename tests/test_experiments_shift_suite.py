@@ -59,13 +59,19 @@ def test_jobs_cover_each_shift_for_finished_runs_and_only_adapt_off_without_an_e
 def test_suite_writes_one_summary_per_job_skips_them_next_time_and_the_report_draws_them(sweep, tmp_path):
     assert run_suite(sweep, "first", ["off"], QUICK) == (2 * REACH_SUITE_FIRST, 0)
     summary = json.loads((sweep / "method=mvp" / "eval" / "episode_length-4_lighting-dim_adapt-off.json").read_text())
-    assert summary["shift"] == "episode_length=4,lighting=dim" and summary["episodes"] == 2
+    assert summary["shift"] == "lighting=dim" and summary["episodes"] == 2
     assert run_suite(sweep, "first", ["off"], QUICK) == (0, 2 * REACH_SUITE_FIRST)
     collect(sweep)
     report = write_report(sweep, tmp_path / "results.md", reps=50).read_text()
-    section = report.split("## Success under each test-time shift")[1]
-    assert "episode_length=4,lighting=dim" in section and "| franka_reach | episode_length=4,goal_color=blue" in section
+    suite = report.split("## Success under each test-time shift")[1]
+    assert (
+        "| franka_reach | lighting=dim | mvp | off | 1 |" in suite
+        and "| franka_reach | none | oracle | off | 1 |" in suite
+    )
     assert (tmp_path / "images" / "results" / "shift_suite.png").is_file()
+    distractors = report.split("## Success under each distractor (Fig. 4)")[1].split("## ")[0]
+    assert "| franka_reach | sphere | mvp |" in distractors
+    assert "lighting" not in distractors and distractors.count("| none |") == 2  # the plain scene only, per method
 
 
 def test_bad_arguments_name_the_value(sweep, tmp_path, capsys):

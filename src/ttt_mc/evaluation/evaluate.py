@@ -16,6 +16,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from torchrl.envs import EnvBase
 
 from ttt_mc._io import atomic_write_bytes
+from ttt_mc.envs.factory import ENV_OPTIONS
 from ttt_mc.evaluation.episodes import ScriptedPolicy, run_episodes
 from ttt_mc.evaluation.recording import EpisodeRecorder
 from ttt_mc.models import MaskedAutoencoderViT
@@ -88,8 +89,11 @@ def deployment_adapter(settings: DictConfig, mae: MaskedAutoencoderViT | None, a
 
 
 def shift_label(shift: Mapping[str, object] | None) -> str:
-    """The scene overrides an evaluation ran under, as one label: ``lighting=dim``; ``none`` for the run's scene."""
-    return ",".join(f"{key}={value}" for key, value in sorted((shift or {}).items())) or "none"
+    """The scene overrides an evaluation ran under, as one label: ``lighting=dim``; ``none`` for the run's scene.
+
+    Env options that are not scene changes (``episode_length``) are left out."""
+    scene = sorted((key, value) for key, value in (shift or {}).items() if key not in ENV_OPTIONS)
+    return ",".join(f"{key}={value}" for key, value in scene) or "none"
 
 
 def evaluate(
