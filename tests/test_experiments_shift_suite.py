@@ -14,7 +14,7 @@ from ttt_mc.envs.shifts import SHIFT_VALUES
 from ttt_mc.evaluation.cli import EvaluationError
 from ttt_mc.experiments.collect import collect
 from ttt_mc.experiments.report import write_report
-from ttt_mc.experiments.shift_suite import main, run_suite, suite_jobs
+from ttt_mc.experiments.shift_suite import finished_runs, main, run_suite, suite_jobs
 from ttt_mc.training import train
 
 TINY = [
@@ -36,8 +36,8 @@ REACH_SUITE_FIRST = 1 + len(SHIFT_VALUES) + 2  # plain scene, one value per scen
 def sweep(tmp_path_factory):
     root = tmp_path_factory.mktemp("sweep")
     with initialize_config_dir(str(config_dir()), version_base=None):
-        for method in ("mvp", "oracle"):
-            train(compose("config", overrides=[f"method={method}", *TINY]), root / f"method={method}")
+        for method, seed in (("mvp", 1), ("oracle", 0)):
+            train(compose("config", overrides=[f"method={method}", f"seed={seed}", *TINY]), root / f"method={method}")
     shutil.copytree(root / "method=mvp", root / "unfinished")  # its checkpoint is at iteration 1 of 3
     config = OmegaConf.load(root / "unfinished" / "config.yaml")
     config.scale.iterations = 3
@@ -52,6 +52,7 @@ def test_jobs_cover_each_shift_for_finished_runs_and_only_adapt_off_without_an_e
     assert {job.adapt for job in by_run["method=oracle"]} == {"off"}
     assert not [job for job in jobs if job.run.name == "unfinished"], "a run without its last checkpoint waits"
     assert {"camera_jitter": "small"} in [job.shift for job in by_run["method=mvp"]]
+    assert [run.name for run in finished_runs(sweep)] == ["method=oracle", "method=mvp"]  # seed 0, then seed 1
     everything = suite_jobs(sweep, "all", ["off"])
     assert len([job for job in everything if job.run.name == "method=oracle"]) == 1 + 15 + 4
 

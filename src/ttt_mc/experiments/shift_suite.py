@@ -45,15 +45,17 @@ class SuiteJob:
 
 
 def finished_runs(sweep: Path) -> list[Path]:
-    """Run folders below ``sweep`` whose checkpoint reached the run's last iteration."""
+    """Run folders below ``sweep`` whose checkpoint reached the run's last iteration, seed by seed (as the grid
+    runs), so that a suite stopped half-way has evaluated every method on the same seeds."""
     from ttt_mc.training.config import total_iterations
 
     runs = []
     for run in find_runs(sweep):
+        cfg = OmegaConf.load(run / "config.yaml")
         reached = checkpoint_iteration(run)
-        if reached is not None and reached >= total_iterations(OmegaConf.load(run / "config.yaml")):
-            runs.append(run)
-    return runs
+        if reached is not None and reached >= total_iterations(cfg):
+            runs.append((cfg.seed, str(run), run))
+    return [run for _, _, run in sorted(runs)]
 
 
 def suite_jobs(sweep: Path, breadth: str, adapt_modes: Sequence[str]) -> list[SuiteJob]:
