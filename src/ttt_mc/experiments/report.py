@@ -435,7 +435,7 @@ class Report:
             mine = {key[1:]: est for key, est in estimates.items() if key[0] == task}
             categories = sorted({value for value, _, _ in mine}, key=lambda c: (c != "none", c))
             series = sorted({(label, adapt) for _, label, adapt in mine}, key=lambda s: (_order(s[0]), s[1] != "off"))
-            self._bars(ax, categories, series, mine)
+            self._bars(ax, categories, series, mine, legend_right=rotated)
             ax.set(title=task, xlabel=field)
             if rotated:
                 ax.tick_params(axis="x", labelrotation=60)
@@ -452,8 +452,16 @@ class Report:
         header = ["task", field, "method", "adapt", "seeds", "success % (IQM [95 % CI])", "mean return (IQM [95 % CI])"]
         self.lines += _table(header, rows)
 
-    def _bars(self, ax, categories: list[str], series: list[tuple[str, str]], estimates: dict[tuple, Estimate]):
-        """Grouped bars: one group per category, one bar per (label, adapt) series, 95 % intervals as errors."""
+    def _bars(
+        self,
+        ax,
+        categories: list[str],
+        series: list[tuple[str, str]],
+        estimates: dict[tuple, Estimate],
+        legend_right: bool = False,
+    ):
+        """Grouped bars: one group per category, one bar per (label, adapt) series, 95 % intervals as errors; the
+        legend under the axes, or beside them (``legend_right``) when turned tick labels fill the space below."""
         width = 0.8 / len(series)
         for index, (label, adapt) in enumerate(series):
             found = [estimates.get((category, label, adapt)) for category in categories]
@@ -474,7 +482,10 @@ class Report:
         ax.set_xticks(np.arange(len(categories)), categories)
         ax.set(ylabel="success rate (%)", ylim=(0, 102))
         ax.grid(alpha=0.3, axis="y")
-        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2)
+        if legend_right:
+            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        else:
+            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2)
 
     def write(self) -> Path:
         seeds = len({run.seed for run in self.runs})
