@@ -52,3 +52,19 @@ def close_envs_left_open(monkeypatch):
     yield
     for env in created:
         env.close()
+
+
+@pytest.fixture(scope="session")
+def tiny_reach_run() -> list[str]:
+    """Training overrides for a one-iteration FrankaReach run in seconds: a finished run to evaluate."""
+    return [
+        "task=franka_reach",
+        "scale.num_envs=2",
+        "scale.horizon=8",
+        "scale.image_size=32",
+        "scale.num_workers=1",
+        "scale.iterations=1",
+        "ppo.epochs=1",
+        "ppo.minibatches=2",
+        "progress=false",
+    ]

@@ -19,25 +19,14 @@ from ttt_mc.envs.scripted import run_scripted_episode
 from ttt_mc.evaluation.cli import main, set_scene_options
 from ttt_mc.training import train
 
-TINY = [
-    "task=franka_reach",
-    "scale.num_envs=2",
-    "scale.horizon=8",
-    "scale.image_size=32",
-    "scale.num_workers=1",
-    "scale.iterations=1",
-    "ppo.epochs=1",
-    "ppo.minibatches=2",
-    "progress=false",
-]
 QUICK = ["episodes=3", "num_envs=2", "task.env.episode_length=6", "gif.size=48"]
 
 
 @pytest.fixture(scope="module")
-def trained_run(tmp_path_factory):
+def trained_run(tmp_path_factory, tiny_reach_run):
     run = tmp_path_factory.mktemp("run")
     with initialize_config_dir(str(config_dir()), version_base=None):
-        train(compose("config", overrides=["method=ttt", *TINY]), run)
+        train(compose("config", overrides=["method=ttt", *tiny_reach_run]), run)
     return run
 
 

@@ -17,27 +17,17 @@ from ttt_mc.experiments.report import write_report
 from ttt_mc.experiments.shift_suite import finished_runs, main, run_suite, suite_jobs
 from ttt_mc.training import train
 
-TINY = [
-    "task=franka_reach",
-    "scale.num_envs=2",
-    "scale.horizon=8",
-    "scale.image_size=32",
-    "scale.num_workers=1",
-    "scale.iterations=1",
-    "ppo.epochs=1",
-    "ppo.minibatches=2",
-    "progress=false",
-]
 QUICK = ["episodes=2", "num_envs=2", "task.env.episode_length=4", "gif.enabled=false"]
 REACH_SUITE_FIRST = 1 + len(SHIFT_VALUES) + 2  # plain scene, one value per scene shift, goal colour, distractor
 
 
 @pytest.fixture(scope="module")
-def sweep(tmp_path_factory):
+def sweep(tmp_path_factory, tiny_reach_run):
     root = tmp_path_factory.mktemp("sweep")
     with initialize_config_dir(str(config_dir()), version_base=None):
         for method, seed in (("mvp", 1), ("oracle", 0)):
-            train(compose("config", overrides=[f"method={method}", f"seed={seed}", *TINY]), root / f"method={method}")
+            overrides = [f"method={method}", f"seed={seed}", *tiny_reach_run]
+            train(compose("config", overrides=overrides), root / f"method={method}")
     shutil.copytree(root / "method=mvp", root / "unfinished")  # its checkpoint is at iteration 1 of 3
     config = OmegaConf.load(root / "unfinished" / "config.yaml")
     config.scale.iterations = 3
