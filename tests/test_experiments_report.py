@@ -9,7 +9,7 @@ import pytest
 from omegaconf import OmegaConf
 from test_experiments_collect import make_run
 
-from ttt_mc.experiments.report import format_steps, label_colors, write_report
+from ttt_mc.experiments.report import Estimate, Report, format_steps, label_colors, write_report
 from ttt_mc.report import main as report_main
 
 FRAMES = 32_768  # per iteration: a CPU-preset batch x 32
@@ -87,6 +87,27 @@ def test_report_draws_the_lr_ablation_and_the_distractor_bars(tmp_path):
     # distractor bars: mvp, adapt=episodic on size: 0.3 + 0.1 + 0.01 s -> 41 %
     assert re.search(r"\| franka_reach \| size \| mvp \| episodic \| 3 \| 41\.0 \[40\.0, 42\.0\] \|", text)
     assert re.search(r"\| franka_reach \| none \| mvp \| off \| 3 \| 50\.0 \[50\.0, 50\.0\]", text)  # unshifted
+
+
+def test_shift_bars_put_success_above_return_for_each_task(tmp_path):
+    report = Report(grid(tmp_path / "sweep"), tmp_path / "results.md", reps=10, seed=0)
+    success, returns = {}, {}
+    for task, offset in (("franka_pick", 0.0), ("kuka_pick", 0.1)):
+        for category, value in (("none", 0.5), ("mug", 0.2)):
+            for label, adapt in (("mvp", "off"), ("ttt", "episodic")):
+                key = (task, category, label, adapt)
+                success[key] = Estimate(value + offset, value, value + 0.2, 3)
+                returns[key] = Estimate(100 * (value + offset), 90 * (value + offset), 110 * (value + offset), 3)
+    axes = report.shift_figure("object", ["franka_pick", "kuka_pick"], success, returns).axes
+    assert [ax.get_title() for ax in axes] == ["franka_pick", "kuka_pick", "", ""]
+    assert [ax.get_ylabel() for ax in axes] == ["success rate (%)"] * 2 + ["mean episode return"] * 2
+    heights = [[round(bar.get_height(), 6) for bar in ax.patches] for ax in axes]
+    # bars series by series (mvp/off, then ttt/episodic), categories in order: none first, then the shifts
+    assert heights[1] == [60.0, 30.0, 60.0, 30.0]  # kuka_pick success in percent
+    assert heights[3] == [60.0, 30.0, 60.0, 30.0]  # kuka_pick mean return as it is
+    assert heights[0] == [50.0, 20.0, 50.0, 20.0]
+    assert [t.get_text() for t in axes[2].get_xticklabels()] == ["none", "mug"]
+    assert [ax.get_legend() is not None for ax in axes] == [False, True, False, False]
 
 
 def test_oracle_goal_references_are_curves_of_their_own(tmp_path):

@@ -199,13 +199,14 @@ def _curve_panel(ax, title: str, ylabel: str, largest_steps: float, ylim: tuple 
     ax.legend(fontsize=8, loc="upper left")
 
 
-def _figure(n_panels: int, width: float = 4.2, height: float = 3.3):
+def _figure(n_panels: int, width: float = 4.2, height: float = 3.3, rows: int | None = None):
+    """Panels in rows of at most four, or in exactly ``rows`` rows."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cols = min(4, n_panels)
+    cols = min(4, n_panels) if rows is None else -(-n_panels // rows)
     rows = -(-n_panels // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(width * cols, height * rows), squeeze=False)
     for ax in axes.flat[n_panels:]:
@@ -412,7 +413,7 @@ class Report:
         return record[field] or "none"
 
     def section_shift(self, field: str, title: str, figure: str, missing: str) -> None:
-        """Bars of success under each value of ``field``, methods x adapt modes; the table adds mean return."""
+        """Bars of success and of mean return under each value of ``field``, methods x adapt modes, and their table."""
         self.lines += [f"## {title}", ""]
         records = [(category, r) for r in self._eval_records() if (category := self._category(r, field))]
         if not any(category != "none" for category, _ in records):
@@ -427,30 +428,45 @@ class Report:
             means = np.array([np.mean(values, axis=0) for values in per_run.values()])
             estimates[key], returns[key] = self.estimate(means[:, 0]), self.estimate(means[:, 1])
         tasks = sorted({r["task"] for category, r in records if category != "none"})
-        widest = max(len({key[1] for key in estimates if key[0] == task}) for task in tasks)
-        rotated = widest > ROTATE_TICKS_ABOVE  # long shift labels: turned, with room below for them
-        fig, axes = _figure(len(tasks), width=max(5.0, 0.55 * widest), height=5.0 if rotated else 3.3)
-        rows = []
-        for ax, task in zip(axes, tasks, strict=True):
-            mine = {key[1:]: est for key, est in estimates.items() if key[0] == task}
-            categories = sorted({value for value, _, _ in mine}, key=lambda c: (c != "none", c))
-            series = sorted({(label, adapt) for _, label, adapt in mine}, key=lambda s: (_order(s[0]), s[1] != "off"))
-            self._bars(ax, categories, series, mine, legend_right=rotated)
-            ax.set(title=task, xlabel=field)
-            if rotated:
-                ax.tick_params(axis="x", labelrotation=60)
-            rows += [
-                [task, *key, str(est.n), est.percent(), returns[(task, *key)].plain()]
-                for key, est in sorted(mine.items())
-            ]
-        self.image(fig, figure, title)
+        self.image(self.shift_figure(field, tasks, estimates, returns), figure, title)
         self.lines += [
-            "Bars: IQM across seeds of each policy's evaluation success rate, with 95 % stratified-bootstrap "
-            "intervals; hatched bars adapt the encoder at deployment (`adapt`).",
+            "Bars: IQM across seeds of each policy's evaluation success rate (top) and mean episode return "
+            "(bottom), with 95 % stratified-bootstrap intervals; hatched bars adapt the encoder at deployment "
+            "(`adapt`).",
             "",
+        ]
+        rows = [
+            [*key, str(est.n), est.percent(), returns[key].plain()]
+            for key, est in sorted(estimates.items())
+            if key[0] in tasks
         ]
         header = ["task", field, "method", "adapt", "seeds", "success % (IQM [95 % CI])", "mean return (IQM [95 % CI])"]
         self.lines += _table(header, rows)
+
+    def shift_figure(
+        self, field: str, tasks: list[str], success: dict[tuple, Estimate], returns: dict[tuple, Estimate]
+    ):
+        """One column per task: bars of success above bars of mean return (where low success rates hide what a
+        shift does, the return shows it), keyed (task, category, label, adapt)."""
+        widest = max(len({key[1] for key in success if key[0] == task}) for task in tasks)
+        rotated = widest > ROTATE_TICKS_ABOVE  # long shift labels: turned, with room below the return panels
+        fig, axes = _figure(2 * len(tasks), width=max(5.0, 0.55 * widest), height=3.6 if rotated else 2.8, rows=2)
+        for column, task in enumerate(tasks):
+            cells = [key[1:] for key in success if key[0] == task]
+            categories = sorted({value for value, _, _ in cells}, key=lambda c: (c != "none", c))
+            series = sorted({(label, adapt) for _, label, adapt in cells}, key=lambda s: (_order(s[0]), s[1] != "off"))
+            for row, (values, percent) in enumerate(((success, True), (returns, False))):
+                ax = axes[row * len(tasks) + column]
+                mine = {key[1:]: est for key, est in values.items() if key[0] == task}
+                legend = row == 0 and column == len(tasks) - 1  # beside the last column, over no other panel
+                self._bars(ax, categories, series, mine, percent=percent, legend=legend)
+                if row == 0:  # the return panel below names the categories of both
+                    ax.set(title=task)
+                    ax.tick_params(axis="x", labelbottom=False)
+                else:
+                    ax.set(xlabel=field)
+                    ax.tick_params(axis="x", labelrotation=60 if rotated else 0)
+        return fig
 
     def _bars(
         self,
@@ -458,16 +474,18 @@ class Report:
         categories: list[str],
         series: list[tuple[str, str]],
         estimates: dict[tuple, Estimate],
-        legend_right: bool = False,
+        percent: bool,
+        legend: bool,
     ):
-        """Grouped bars: one group per category, one bar per (label, adapt) series, 95 % intervals as errors; the
-        legend under the axes, or beside them (``legend_right``) when turned tick labels fill the space below."""
+        """Grouped bars: one group per category, one bar per (label, adapt) series, 95 % intervals as errors;
+        success in percent (``percent``) or mean return; the legend (``legend``) beside the axes."""
         width = 0.8 / len(series)
+        scale = 100.0 if percent else 1.0
         for index, (label, adapt) in enumerate(series):
             found = [estimates.get((category, label, adapt)) for category in categories]
-            heights = [np.nan if est is None else 100 * est.value for est in found]
-            below = [0.0 if est is None else 100 * (est.value - est.low) for est in found]
-            above = [0.0 if est is None else 100 * (est.high - est.value) for est in found]
+            heights = [np.nan if est is None else scale * est.value for est in found]
+            below = [0.0 if est is None else scale * (est.value - est.low) for est in found]
+            above = [0.0 if est is None else scale * (est.high - est.value) for est in found]
             ax.bar(
                 np.arange(len(categories)) - 0.4 + width * (index + 0.5),
                 heights,
@@ -480,12 +498,13 @@ class Report:
                 label=f"{label}, adapt={adapt}",
             )
         ax.set_xticks(np.arange(len(categories)), categories)
-        ax.set(ylabel="success rate (%)", ylim=(0, 102))
-        ax.grid(alpha=0.3, axis="y")
-        if legend_right:
-            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        if percent:
+            ax.set(ylabel="success rate (%)", ylim=(0, 102))
         else:
-            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2)
+            ax.set(ylabel="mean episode return")
+        ax.grid(alpha=0.3, axis="y")
+        if legend:
+            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
 
     def write(self) -> Path:
         seeds = len({run.seed for run in self.runs})
