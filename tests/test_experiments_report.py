@@ -87,6 +87,8 @@ def test_report_draws_the_lr_ablation_and_the_distractor_bars(tmp_path):
     # distractor bars: mvp, adapt=episodic on size: 0.3 + 0.1 + 0.01 s -> 41 %
     assert re.search(r"\| franka_reach \| size \| mvp \| episodic \| 3 \| 41\.0 \[40\.0, 42\.0\] \|", text)
     assert re.search(r"\| franka_reach \| none \| mvp \| off \| 3 \| 50\.0 \[50\.0, 50\.0\]", text)  # unshifted
+    # pooled over color and size (6 scores per method and mode): mvp off 0.30-0.32 twice -> IQM 31 %
+    assert re.search(r"\| franka_reach \| mvp \| off \| 2 \| 6 \| 31\.0 \[30\.\d, 3[12]\.\d\] \|", text)
 
 
 def test_shift_bars_put_success_above_return_for_each_task(tmp_path):

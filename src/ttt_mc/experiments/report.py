@@ -7,7 +7,8 @@ Sections (each skipped, with a line saying why, when the sweep has no data for i
   interval. The table beside it gives the final success rate of each method.
 - Fig. 4 / Fig. 5: success under each distractor / each object, from the evaluations under ``RUN/eval/``,
   with and without deployment-time TTT (``adapt``).
-- The shift suite (``python -m ttt_mc.shift_suite``): success and return under each test-time shift, the same way.
+- The shift suite (``python -m ttt_mc.shift_suite``): success and return under each test-time shift, the same way;
+  where a section has several shifts, also pooled over them (the bootstrap stratified by shift).
 - Table 1: wall-clock time of each method at equal environment steps (the most steps every run reached).
 - Section 4.1: final success of TTT at each TTT learning rate.
 """
@@ -442,6 +443,29 @@ class Report:
         ]
         header = ["task", field, "method", "adapt", "seeds", "success % (IQM [95 % CI])", "mean return (IQM [95 % CI])"]
         self.lines += _table(header, rows)
+        pooled = self._pooled_over_categories(cells)
+        if any(int(row[3]) > 1 for row in pooled):
+            self.lines += [
+                f"Over every {field} but none, pooled: the IQM of each run's score under each {field}, the "
+                f"bootstrap drawing runs within each {field} (stratified, as rliable aggregates over tasks).",
+                "",
+            ]
+            header = ["task", "method", "adapt", f"{field}s", "scores", "success % (IQM [95 % CI])"]
+            self.lines += _table([*header, "mean return (IQM [CI])"], pooled)
+
+    def _pooled_over_categories(self, cells: dict[tuple, dict[str, list[tuple[float, float]]]]) -> list[list[str]]:
+        """Per (task, label, adapt): IQM and stratified interval of every (run, category) score, none left out."""
+        pooled: dict[tuple, list[tuple[str, float, float]]] = defaultdict(list)
+        for (task, category, label, adapt), per_run in cells.items():
+            if category != "none":
+                pooled[(task, label, adapt)] += [(category, *np.mean(v, axis=0)) for v in per_run.values()]
+        rows = []
+        for key, scores in sorted(pooled.items(), key=lambda item: (item[0][0], _order(item[0][1]), item[0][2])):
+            strata = [category for category, _, _ in scores]
+            success = self.estimate([value for _, value, _ in scores], strata)
+            returns = self.estimate([value for _, _, value in scores], strata)
+            rows.append([*key, str(len(set(strata))), str(success.n), success.percent(), returns.plain()])
+        return rows
 
     def shift_figure(
         self, field: str, tasks: list[str], success: dict[tuple, Estimate], returns: dict[tuple, Estimate]
