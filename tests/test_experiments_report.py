@@ -100,7 +100,8 @@ def test_shift_bars_put_success_above_return_for_each_task(tmp_path):
                 key = (task, category, label, adapt)
                 success[key] = Estimate(value + offset, value, value + 0.2, 3)
                 returns[key] = Estimate(100 * (value + offset), 90 * (value + offset), 110 * (value + offset), 3)
-    axes = report.shift_figure("object", ["franka_pick", "kuka_pick"], success, returns).axes
+    figure = report.shift_figure("object", ["franka_pick", "kuka_pick"], success, returns)
+    axes = figure.axes
     assert [ax.get_title() for ax in axes] == ["franka_pick", "kuka_pick", "", ""]
     assert [ax.get_ylabel() for ax in axes] == ["success rate (%)"] * 2 + ["mean episode return"] * 2
     heights = [[round(bar.get_height(), 6) for bar in ax.patches] for ax in axes]
@@ -110,6 +111,9 @@ def test_shift_bars_put_success_above_return_for_each_task(tmp_path):
     assert heights[0] == [50.0, 20.0, 50.0, 20.0]
     assert [t.get_text() for t in axes[2].get_xticklabels()] == ["none", "mug"]
     assert [ax.get_legend() is not None for ax in axes] == [False, True, False, False]
+    import matplotlib.pyplot as plt  # after the report chose its backend
+
+    plt.close(figure)
 
 
 def test_oracle_goal_references_are_curves_of_their_own(tmp_path):
