@@ -424,9 +424,10 @@ class Report:
         cells: dict[tuple, dict[str, list[tuple[float, float]]]] = defaultdict(lambda: defaultdict(list))
         for category, r in records:
             cells[(r["task"], category, r["label"], r["adapt"])][r["run"]].append((r["success"], r["return"]))
+        # (task, category, label, adapt) -> (runs, 2): each run's mean (success, return) under that condition
+        run_means = {key: np.array([np.mean(v, axis=0) for v in per_run.values()]) for key, per_run in cells.items()}
         estimates, returns = {}, {}
-        for key, per_run in cells.items():
-            means = np.array([np.mean(values, axis=0) for values in per_run.values()])
+        for key, means in run_means.items():
             estimates[key], returns[key] = self.estimate(means[:, 0]), self.estimate(means[:, 1])
         tasks = sorted({r["task"] for category, r in records if category != "none"})
         self.image(self.shift_figure(field, tasks, estimates, returns), figure, title)
@@ -443,7 +444,7 @@ class Report:
         ]
         header = ["task", field, "method", "adapt", "seeds", "success % (IQM [95 % CI])", "mean return (IQM [95 % CI])"]
         self.lines += _table(header, rows)
-        pooled = self._pooled_over_categories(cells)
+        pooled = self._pooled_over_categories(run_means)
         if any(int(row[3]) > 1 for row in pooled):
             self.lines += [
                 f"Over every {field} but none, pooled: the IQM of each run's score under each {field}, the "
@@ -453,12 +454,12 @@ class Report:
             header = ["task", "method", "adapt", f"{field}s", "scores", "success % (IQM [95 % CI])"]
             self.lines += _table([*header, "mean return (IQM [CI])"], pooled)
 
-    def _pooled_over_categories(self, cells: dict[tuple, dict[str, list[tuple[float, float]]]]) -> list[list[str]]:
+    def _pooled_over_categories(self, run_means: dict[tuple, np.ndarray]) -> list[list[str]]:
         """Per (task, label, adapt): IQM and stratified interval of every (run, category) score, none left out."""
         pooled: dict[tuple, list[tuple[str, float, float]]] = defaultdict(list)
-        for (task, category, label, adapt), per_run in cells.items():
+        for (task, category, label, adapt), means in run_means.items():
             if category != "none":
-                pooled[(task, label, adapt)] += [(category, *np.mean(v, axis=0)) for v in per_run.values()]
+                pooled[(task, label, adapt)] += [(category, success, ret) for success, ret in means]
         rows = []
         for key, scores in sorted(pooled.items(), key=lambda item: (item[0][0], _order(item[0][1]), item[0][2])):
             strata = [category for category, _, _ in scores]
