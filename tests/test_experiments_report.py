@@ -55,6 +55,7 @@ def grid(root, ttt_lrs=(1e-3,), evaluate: bool = False, eval_every: int | None =
 def test_report_gives_the_iqm_and_interval_of_the_final_success(tmp_path):
     out = write_report(grid(tmp_path / "sweep"), tmp_path / "docs" / "results.md", reps=4000)
     text = out.read_text()
+    assert "from 6 runs (3 seeds) and 0 evaluations." in text
     # 3 seeds: the IQM is the mean; mvp ends at 0, 0.1, 0.2 -> 10 %; ttt (lr 1e-3) at 0.1, 0.3, 0.5 -> 30 %
     assert re.search(r"\| franka_reach \| mvp \| 3 \| 0\.655 M \| 10\.0 \[0\.0, 20\.0\]", text)
     assert re.search(r"\| franka_reach \| ttt \| 3 \| 0\.655 M \| 30\.0 \[10\.0, 50\.0\]", text)
@@ -124,6 +125,8 @@ def test_oracle_goal_references_are_curves_of_their_own(tmp_path):
         config.task.env = {"oracle_goal": view}
         OmegaConf.save(config, run / "config.yaml")
     text = write_report(sweep, tmp_path / "results.md", reps=100).read_text()
+    assert "from 3 runs (1 seed) and 0 evaluations." in text
+    assert "with one seed, each interval is that seed's own value." in text
     for label, percent in (("oracle", "90.0"), ("oracle (goal in view)", "60.0"), ("oracle (goal hidden)", "0.0")):
         assert re.search(rf"\| franka_reach \| {re.escape(label)} \| 1 \| 80 \| {percent} \[", text)
     colors = label_colors(["oracle", "oracle (goal in view)", "oracle (goal hidden)", "mvp", "ttt"])
