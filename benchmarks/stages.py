@@ -15,10 +15,12 @@ bound_openmp_spin()  # as python -m ttt_mc does, before torch loads
 
 import contextlib  # noqa: E402
 import os  # noqa: E402
+import platform  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from collections import defaultdict  # noqa: E402
 from collections.abc import Callable, Iterator  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
@@ -34,6 +36,7 @@ from ttt_mc.envs.pixmc_env import PixMCEnv  # noqa: E402
 from ttt_mc.envs.render import LocalRenderer, RenderPool  # noqa: E402
 from ttt_mc.envs.sim import BatchSim  # noqa: E402
 from ttt_mc.models.policy import FrozenFeatureExtractor, GaussianActorHead  # noqa: E402
+from ttt_mc.models.precision import cpu_has_fast_bf16  # noqa: E402
 from ttt_mc.training import ppo, train  # noqa: E402
 from ttt_mc.training.config import ttt_steps_per_round  # noqa: E402
 from ttt_mc.training.from_config import (  # noqa: E402
@@ -223,6 +226,17 @@ def print_stage_table(title: str, in_loop: dict[str, float], alone: dict[str, fl
     print(f"  {'wall':<18} {in_loop['wall']:8.3f}")
 
 
+def cpu_model() -> str:
+    """The CPU's model name from /proc/cpuinfo (``platform.processor()`` is empty on most Linux systems)."""
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or "unknown CPU"
+
+
 def load_note() -> str:
+    """Load average, CPU and whether bf16 is native: figures from CPUs with and without AMX differ several-fold."""
     one, five, fifteen = os.getloadavg()
-    return f"load average {one:.2f} {five:.2f} {fifteen:.2f} on {os.cpu_count()} cores"
+    bf16 = "native bf16 matmuls" if cpu_has_fast_bf16() else "no native bf16 (the encoder runs fp32)"
+    return f"load average {one:.2f} {five:.2f} {fifteen:.2f} on {os.cpu_count()} cores; {cpu_model()}, {bf16}"
