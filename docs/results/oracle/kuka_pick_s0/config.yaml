@@ -28,13 +28,13 @@ scale:
   image_size: 224
   iterations: null
   num_workers: auto
-  physics_threads: auto
+  physics_threads: 1
   checkpoint_every: 50
-  threads: null
+  threads: 1
 seed: 0
 device: auto
 resume: null
-progress: false
+progress: true
 autocast: true
 ppo:
   clip_epsilon: 0.1
