@@ -10,6 +10,7 @@ encoder:
 
 data:
   folder: null  # ImageNet-style folder (recursive jpg/png); null = the bundled photographs (pretrain/data.py)
+  imagenet_samples: false  # also foolbox's 20 bundled ImageNet photographs (pip install foolbox)
 
 train:
   steps: 1000

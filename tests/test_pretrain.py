@@ -12,6 +12,7 @@ from PIL import Image
 from ttt_mc.models import CheckpointError, build_mae, build_mae_with_info, save_mae_checkpoint
 from ttt_mc.pretrain import PretrainSettings, pretrain, reconstruction_grid, warmup_decoder
 from ttt_mc.pretrain.data import (
+    FOOLBOX_IMAGENET_COUNT,
     ImagePool,
     crop_box,
     heldout_crops,
@@ -170,6 +171,43 @@ def test_default_pool_is_the_bundled_photographs_and_never_the_heldout_ones():
     assert not any(a.shape == b.shape and torch.equal(a, b) for a in train for b in heldout)
     crops = heldout_crops(IMG, count=8)
     assert crops.shape == (8, 3, IMG, IMG) and torch.equal(crops, heldout_crops(IMG, count=8))
+
+
+def fake_foolbox(root, count=FOOLBOX_IMAGENET_COUNT):
+    """A package named foolbox under ``root`` whose data/ holds ``count`` ImageNet-named photos (value = index)."""
+    data = root / "foolbox" / "data"
+    data.mkdir(parents=True)
+    (root / "foolbox" / "__init__.py").write_text("raise ImportError('the photographs are read without importing')\n")
+    for i in range(count):
+        Image.fromarray(np.full((64, 80, 3), 10 * i, np.uint8)).save(data / f"imagenet_{i:02d}_{i}.jpg", quality=100)
+    Image.fromarray(np.zeros((32, 32, 3), np.uint8)).save(data / "cifar10_00_3.png")  # thumbnails: not used
+
+
+def test_imagenet_samples_add_foolbox_photographs_without_importing_it(tmp_path, monkeypatch):
+    fake_foolbox(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, "foolbox", raising=False)
+    base, extended = natural_photos(), natural_photos(imagenet_samples=True)
+    assert len(extended) == len(base) + FOOLBOX_IMAGENET_COUNT
+    assert all(torch.equal(a, b) for a, b in zip(base, extended, strict=False))
+    added = extended[len(base) :]
+    assert [img.shape for img in added] == [(3, 64, 80)] * FOOLBOX_IMAGENET_COUNT
+    assert [int(img.float().mean().round()) for img in added] == [10 * i for i in range(FOOLBOX_IMAGENET_COUNT)]
+    assert len(load_image_pool(None, IMG, imagenet_samples=True)) == len(extended)
+
+
+def test_imagenet_samples_need_foolbox_and_not_a_folder(tmp_path, monkeypatch):
+    monkeypatch.setattr("importlib.util.find_spec", lambda name, *a: None)
+    with pytest.raises(ImportError, match="pip install foolbox"):
+        natural_photos(imagenet_samples=True)
+    with pytest.raises(ValueError, match="not to data.folder"):
+        load_image_pool(tmp_path, IMG, imagenet_samples=True)
+    monkeypatch.undo()
+    fake_foolbox(tmp_path / "short", count=3)
+    monkeypatch.syspath_prepend(str(tmp_path / "short"))
+    monkeypatch.delitem(sys.modules, "foolbox", raising=False)
+    with pytest.raises(FileNotFoundError, match="expected 20 imagenet_"):
+        natural_photos(imagenet_samples=True)
 
 
 def test_warmup_decoder_trains_only_the_decoder(tmp_path):

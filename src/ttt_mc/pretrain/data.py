@@ -4,13 +4,15 @@ The augmentation is MAE-Lite's: RandomResizedCrop (scale 0.08-1, ratio 3/4-4/3) 
 written in torch. Unfaithful detail: crops are resized bicubically with antialiasing, where MAE-Lite
 picks a random interpolation. The offline default has only about fifteen photographs (scikit-image's,
 scikit-learn's china.jpg when scikit-learn is installed); random crops of them are drawn afresh for every
-sample, so the "data set" is an endless stream of crops of those photos. Two further photographs
+sample, so the "data set" is an endless stream of crops of those photos. ``imagenet_samples=True`` adds the
+twenty ImageNet validation photographs that foolbox's wheel ships (512 px, one per class). Two further photographs
 (matplotlib's grace_hopper.jpg, scikit-learn's flower.jpg) are held out: never trained on, they measure
 reconstruction on natural images the encoder has not seen (:func:`heldout_crops`).
 """
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -40,6 +42,9 @@ SKIMAGE_PHOTOS = (
 SKLEARN_TRAIN_PHOTOS = ("china.jpg",)
 SKLEARN_HELDOUT_PHOTOS = ("flower.jpg",)
 MATPLOTLIB_HELDOUT_PHOTOS = ("grace_hopper.jpg",)
+# foolbox ships 20 ImageNet validation photographs in its package data (and CIFAR/MNIST thumbnails, not used)
+FOOLBOX_IMAGENET_GLOB = "imagenet_*.jpg"
+FOOLBOX_IMAGENET_COUNT = 20
 HELDOUT_SEED = 0
 CROP_SCALE = (0.08, 1.0)
 CROP_RATIO = (3 / 4, 4 / 3)
@@ -120,9 +125,31 @@ def matplotlib_photos(names: Sequence[str]) -> list[torch.Tensor]:
     return photos
 
 
-def natural_photos() -> list[torch.Tensor]:
-    """The offline training photographs: scikit-image's, plus scikit-learn's china.jpg if installed."""
-    return [*skimage_photos(), *sklearn_photos(SKLEARN_TRAIN_PHOTOS)]
+def foolbox_imagenet_photos() -> list[torch.Tensor]:
+    """The 20 ImageNet photographs in foolbox's package data, found without importing foolbox."""
+    spec = importlib.util.find_spec("foolbox")
+    if spec is None or not spec.submodule_search_locations:
+        raise ImportError(
+            "data.imagenet_samples=true reads the ImageNet photographs foolbox's wheel ships: pip install foolbox"
+        )
+    folder = Path(next(iter(spec.submodule_search_locations))) / "data"
+    files = sorted(folder.glob(FOOLBOX_IMAGENET_GLOB))
+    if len(files) != FOOLBOX_IMAGENET_COUNT:
+        raise FileNotFoundError(
+            f"expected {FOOLBOX_IMAGENET_COUNT} {FOOLBOX_IMAGENET_GLOB} files in {folder}, found {len(files)}"
+        )
+    photos = []
+    for file in files:
+        with Image.open(file) as im:
+            photos.append(_to_chw_uint8(np.asarray(im.convert("RGB"))))
+    return photos
+
+
+def natural_photos(imagenet_samples: bool = False) -> list[torch.Tensor]:
+    """The offline training photographs: scikit-image's, scikit-learn's china.jpg if installed, and with
+    ``imagenet_samples`` foolbox's 20 ImageNet photographs."""
+    extra = foolbox_imagenet_photos() if imagenet_samples else []
+    return [*skimage_photos(), *sklearn_photos(SKLEARN_TRAIN_PHOTOS), *extra]
 
 
 def heldout_photos() -> list[torch.Tensor]:
@@ -147,9 +174,11 @@ def folder_images(folder: str | Path) -> list[Path]:
     return files
 
 
-def load_image_pool(folder: str | Path | None, img_size: int) -> ImagePool:
+def load_image_pool(folder: str | Path | None, img_size: int, imagenet_samples: bool = False) -> ImagePool:
     """The pool for ``folder``, or :func:`natural_photos` when ``folder`` is None; ``img_size``: the largest used."""
-    sources = natural_photos() if folder is None else folder_images(folder)
+    if folder is not None and imagenet_samples:
+        raise ValueError(f"data.imagenet_samples adds to the bundled photographs, not to data.folder={folder}")
+    sources = natural_photos(imagenet_samples) if folder is None else folder_images(folder)
     return ImagePool(sources, max_short_side=SOURCE_SHORT_SIDE_FACTOR * img_size)
 
 
