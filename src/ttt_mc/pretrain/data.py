@@ -61,6 +61,12 @@ def _to_chw_uint8(array: np.ndarray) -> torch.Tensor:
     return torch.from_numpy(np.array(array[:, :, :3])).permute(2, 0, 1).contiguous()  # copy: PIL arrays are read-only
 
 
+def _read_photo(path: str | Path) -> torch.Tensor:
+    """An image file as (3, H, W) uint8 RGB."""
+    with Image.open(path) as im:
+        return _to_chw_uint8(np.asarray(im.convert("RGB")))
+
+
 def _resize(img: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
     """Antialiased bicubic resize of a (3, H, W) uint8 image, back to uint8."""
     out = F.interpolate(img[None].float(), size=size, mode="bicubic", antialias=True, align_corners=False)
@@ -92,8 +98,7 @@ class ImagePool:
         source = self.sources[index]
         if not isinstance(source, Path):
             return source
-        with Image.open(source) as im:
-            return _shrink(_to_chw_uint8(np.asarray(im.convert("RGB"))), self.max_short_side)
+        return _shrink(_read_photo(source), self.max_short_side)
 
 
 def skimage_photos() -> list[torch.Tensor]:
@@ -118,11 +123,7 @@ def matplotlib_photos(names: Sequence[str]) -> list[torch.Tensor]:
     """Photographs from matplotlib's bundled ``sample_data`` by file name."""
     from matplotlib import cbook
 
-    photos = []
-    for name in names:
-        with Image.open(cbook.get_sample_data(name)) as im:
-            photos.append(_to_chw_uint8(np.asarray(im.convert("RGB"))))
-    return photos
+    return [_read_photo(cbook.get_sample_data(name)) for name in names]
 
 
 def foolbox_imagenet_photos() -> list[torch.Tensor]:
@@ -138,11 +139,7 @@ def foolbox_imagenet_photos() -> list[torch.Tensor]:
         raise FileNotFoundError(
             f"expected {FOOLBOX_IMAGENET_COUNT} {FOOLBOX_IMAGENET_GLOB} files in {folder}, found {len(files)}"
         )
-    photos = []
-    for file in files:
-        with Image.open(file) as im:
-            photos.append(_to_chw_uint8(np.asarray(im.convert("RGB"))))
-    return photos
+    return [_read_photo(file) for file in files]
 
 
 def natural_photos(imagenet_samples: bool = False) -> list[torch.Tensor]:
