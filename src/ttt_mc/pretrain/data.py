@@ -123,7 +123,7 @@ def matplotlib_photos(names: Sequence[str]) -> list[torch.Tensor]:
     """Photographs from matplotlib's bundled ``sample_data`` by file name."""
     from matplotlib import cbook
 
-    return [_read_photo(cbook.get_sample_data(name)) for name in names]
+    return [_read_photo(cbook.get_sample_data(name, asfileobj=False)) for name in names]
 
 
 def foolbox_imagenet_photos() -> list[torch.Tensor]:
