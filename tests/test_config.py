@@ -173,6 +173,7 @@ def test_unknown_keys_are_named_with_the_valid_ones():
         (["scale.num_workers=100000"], r"scale.num_workers=100000: expected at most the \d+ CPU cores"),
         (["device=tpu"], r"device='tpu': expected auto, cpu, cuda or cuda:N"),
         (["encoder.name=vit_huge"], r"encoder.name='vit_huge': expected one of vit_tiny, vit_small"),
+        (["ppo.image_feature=pooled"], r"ppo.image_feature='pooled': expected one of cls, patch_grid"),
     ],
 )
 def test_values_that_do_not_fit_together(overrides, message):

@@ -26,6 +26,28 @@ def test_feature_extractor_caches_the_pre_norm_cls_without_gradients():
     torch.testing.assert_close(encoder.norm(features), encoder(normalize_pixels(pixels)).detach())
 
 
+def test_the_patch_grid_feature_is_the_pre_norm_patch_tokens_in_grid_order_after_the_cls_token():
+    encoder = tiny_encoder()
+    pixels = torch.randint(0, 256, (3, 3, 32, 32), dtype=torch.uint8)
+    patches = FrozenFeatureExtractor(encoder, autocast=False, feature="patch_grid")(pixels)
+    cls = FrozenFeatureExtractor(encoder, autocast=False)(pixels)
+    tokens = encoder.forward_tokens(normalize_pixels(pixels)).detach()
+    assert patches.shape == (3, encoder.num_patches, 32)
+    assert torch.equal(patches, tokens[:, 1:]) and torch.equal(cls, tokens[:, 0])
+    with pytest.raises(ValueError, match=r"feature='mean': expected one of \('cls', 'patch_grid'\)"):
+        FrozenFeatureExtractor(encoder, feature="mean")
+
+
+def test_a_patch_grid_projector_norms_each_token_and_reads_them_side_by_side():
+    encoder = tiny_encoder()
+    projector = ImageProjector(encoder.norm, embed_dim=8, num_tokens=4)
+    tokens = torch.randn(2, 5, 4, 32)  # (envs, steps, patches, width)
+    out = projector(tokens)
+    assert out.shape == (2, 5, 8)
+    flat = torch.stack([encoder.norm(tokens[..., i, :]) for i in range(4)], dim=-2).flatten(-2)
+    torch.testing.assert_close(out, projector.proj(flat))
+
+
 @pytest.mark.skipif(not bf16_supported("cpu"), reason="no fast bf16 on this CPU: autocast stays off")
 def test_bf16_autocast_features_stay_close_to_fp32():
     encoder = tiny_encoder()

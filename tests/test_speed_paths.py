@@ -113,9 +113,9 @@ def test_cached_features_equal_the_straightforward_path():
     add_next_features(batch, policy.feature_extractor)
     encode = policy.feature_extractor.module
     for t in range(batch.shape[1]):
-        assert torch.equal(batch["cls_feature"][:, t], encode(batch["pixels"][:, t])), t
+        assert torch.equal(batch["image_feature"][:, t], encode(batch["pixels"][:, t])), t
         next_features = encode(batch["next", "pixels"][:, t])
-        torch.testing.assert_close(batch["next", "cls_feature"][:, t], next_features, atol=0, rtol=0)
+        torch.testing.assert_close(batch["next", "image_feature"][:, t], next_features, atol=0, rtol=0)
 
 
 def test_ttt_steps_epoch_is_one_pass_over_the_collected_batch():

@@ -211,3 +211,30 @@ def test_the_value_loss_trains_the_embedding_only_when_it_is_shared(shared):
         assert trained_by_value == {actor[i] for i in shared_params} and len(trained_by_value) == 4 + 2
     else:
         assert not trained_by_value
+
+
+def test_a_patch_grid_policy_caches_every_patch_token_and_trains_its_projection_on_them():
+    from ttt_mc.training.from_config import env_from_config, loss_from_config, policy_from_config
+
+    cfg = tiny_cfg("mvp", "ppo.image_feature=patch_grid")
+    mae = builtin_mae()
+    env = env_from_config(cfg, num_envs=2, seed=0)
+    try:
+        policy = policy_from_config(cfg, env, mae, torch.device("cpu"))
+        loss, gae = loss_from_config(cfg, policy)
+        collector = builders.build_collector(env, policy.rollout_policy, frames_per_batch=8, device="cpu")
+        batch = next(iter(collector))
+        batch = ppo_module.compute_advantages(batch, gae, policy.feature_extractor, timeout_is_terminal=True)
+        loss(batch.reshape(-1))["loss_objective"].backward()
+    finally:
+        collector.shutdown()
+    patches = mae.encoder.num_patches  # 4 at 32 px
+    assert batch["image_feature"].shape == (2, 4, patches, mae.encoder.embed_dim)
+    first = batch["pixels"][:, 0]
+    expected = policy.feature_extractor.module(first)
+    assert torch.equal(batch["image_feature"][:, 0], expected)
+    projector = policy.actor.module[0].module[0].module  # embedding -> image projection
+    assert projector.proj.in_features == patches * mae.encoder.embed_dim
+    # every patch token reaches the policy loss: each token's block of projection weights has a gradient
+    grad = projector.proj.weight.grad.reshape(-1, patches, mae.encoder.embed_dim)
+    assert (grad.abs().sum(dim=(0, 2)) > 0).all()

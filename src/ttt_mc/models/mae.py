@@ -239,9 +239,13 @@ class ViTEncoder(nn.Module):
             x = block(x)
         return x
 
+    def forward_tokens(self, imgs: torch.Tensor) -> torch.Tensor:
+        """All tokens before the final norm, (N, 1 + L, D): the cls token first, then the patches in grid order."""
+        return self.run_blocks(self.prepend_cls(self.embed_patches(imgs)))
+
     def forward_features(self, imgs: torch.Tensor) -> torch.Tensor:
         """cls token before the final norm, (N, D): MVP caches this and applies ``norm`` in the policy."""
-        return self.run_blocks(self.prepend_cls(self.embed_patches(imgs)))[:, 0]
+        return self.forward_tokens(imgs)[:, 0]
 
     def forward(self, imgs: torch.Tensor) -> torch.Tensor:
         """cls token after the final norm, (N, D)."""

@@ -16,9 +16,14 @@ from torch import nn
 from ttt_mc.models.mae import ViTEncoder, normalize_pixels
 from ttt_mc.models.precision import bf16_supported, encoder_autocast, with_bf16_matmul_weights
 
+# What the policy reads of the encoder's tokens: MVP's cls token, or every patch token side by side (a departure
+# from MVP: a linear probe reads the goal's image position better from them; README, "Representation probe").
+IMAGE_FEATURES = ("cls", "patch_grid")
+
 
 class FrozenFeatureExtractor(nn.Module):
-    """uint8 pixels -> the encoder's CLS token *before* its final norm, without gradients.
+    """uint8 pixels -> the encoder's CLS token (``feature="cls"``, (N, D)) or its patch tokens (``"patch_grid"``,
+    (N, L, D)) *before* its final norm, without gradients.
 
     This runs once per environment step during collection; the feature is stored in the batch so that PPO epochs
     never re-run the ViT (as MVP caches its backbone output). The encoder is held by reference, so a test-time
@@ -26,10 +31,13 @@ class FrozenFeatureExtractor(nn.Module):
     already bf16 (bit-identical features, 15-20 % faster at 64 px), re-made whenever the encoder's weights change.
     """
 
-    def __init__(self, encoder: ViTEncoder, autocast: bool = True) -> None:
+    def __init__(self, encoder: ViTEncoder, autocast: bool = True, feature: str = "cls") -> None:
         super().__init__()
+        if feature not in IMAGE_FEATURES:
+            raise ValueError(f"feature={feature!r}: expected one of {IMAGE_FEATURES}")
         self.encoder = encoder
         self.autocast = autocast
+        self.feature = feature
         # bf16-weight copy for autocast (same features, fewer casts); a plain list keeps it out of state_dict
         self._bf16_copy: list[nn.Module] = []
         self._bf16_copy_of: tuple = ()
@@ -53,26 +61,33 @@ class FrozenFeatureExtractor(nn.Module):
         images = normalize_pixels(pixels)
         encoder = self._inference_encoder(images.device)
         with encoder_autocast(images.device, enabled=self.autocast):
-            features = encoder.forward_features(images)
+            if self.feature == "cls":
+                features = encoder.forward_features(images)
+            else:
+                features = encoder.forward_tokens(images)[:, 1:]
         return features.float()
 
 
 class ImageProjector(nn.Module):
-    """Cached CLS feature -> final LayerNorm -> Linear(width, embed_dim), trained by PPO.
+    """Cached feature -> final LayerNorm -> Linear(num_tokens x width, embed_dim), trained by PPO.
 
-    The LayerNorm starts as a copy of the encoder's final norm (MVP keeps that norm trainable); being a copy, PPO
-    never changes the encoder itself, so MVP's encoder stays exactly frozen and only TTT moves it.
+    The feature is the CLS token (..., D) when ``num_tokens`` is 1, else ``num_tokens`` patch tokens (..., L, D),
+    each normed, then side by side. The LayerNorm starts as a copy of the encoder's final norm (MVP keeps that
+    norm trainable); being a copy, PPO never changes the encoder itself, so MVP's encoder stays exactly frozen and
+    only TTT moves it.
     """
 
-    def __init__(self, encoder_norm: nn.LayerNorm, embed_dim: int) -> None:
+    def __init__(self, encoder_norm: nn.LayerNorm, embed_dim: int, num_tokens: int = 1) -> None:
         super().__init__()
         self.norm = copy.deepcopy(encoder_norm)
         for parameter in self.norm.parameters():
             parameter.requires_grad_(True)
-        self.proj = nn.Linear(self.norm.normalized_shape[0], embed_dim)
+        self.num_tokens = num_tokens
+        self.proj = nn.Linear(num_tokens * self.norm.normalized_shape[0], embed_dim)
 
-    def forward(self, cls_feature: torch.Tensor) -> torch.Tensor:
-        return self.proj(self.norm(cls_feature))
+    def forward(self, image_feature: torch.Tensor) -> torch.Tensor:
+        normed = self.norm(image_feature)
+        return self.proj(normed if self.num_tokens == 1 else normed.flatten(-2))
 
 
 class JointEmbedder(nn.Module):

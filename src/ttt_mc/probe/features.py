@@ -25,7 +25,7 @@ def encoder_features(
     for chunk in pixels.split(batch_size):
         imgs = normalize_pixels(chunk.to(device))
         with encoder_autocast(device, enabled=autocast):
-            tokens = encoder.norm(encoder.run_blocks(encoder.prepend_cls(encoder.embed_patches(imgs))))
+            tokens = encoder.norm(encoder.forward_tokens(imgs))
         tokens = tokens.float().cpu()
         out["cls"].append(tokens[:, 0])
         out["mean_patch"].append(tokens[:, 1:].mean(1))

@@ -1,7 +1,8 @@
 """Small builders with explicit arguments (TorchRL sota-implementations style): env, policy, loss, buffer, hook.
 
 Keys written into every collected batch:
-``cls_feature`` (pixel methods: the encoder's pre-norm CLS token, computed once per step and cached),
+``image_feature`` (pixel methods: the encoder's pre-norm CLS token, or its patch tokens with
+``image_feature="patch_grid"``, computed once per step and cached),
 ``embedding`` (image projection + joint embedding, or the oracle state; ``value_embedding`` too when the critic
 has its own), ``loc``/``scale``/``action``/
 ``action_log_prob`` (actor), ``state_value`` (critic).
@@ -130,15 +131,18 @@ def warm_up_decoder_if_missing(
     return warmup_decoder(mae, random_action_frames(env, frames), steps, bf16=autocast, reason=reason)
 
 
-def embedding_module(env: EnvBase, mae: MaskedAutoencoderViT | None, embed_dim: int, out_key: str) -> TensorDictModule:
+def embedding_module(
+    env: EnvBase, mae: MaskedAutoencoderViT | None, embed_dim: int, out_key: str, image_feature: str = "cls"
+) -> TensorDictModule:
     """What the heads read, written under ``out_key``: image projection beside the joint embedding of ``env``'s
     proprioception (pixels), or the oracle state itself."""
     if mae is None:
         return TensorDictModule(nn.Identity(), in_keys=["state"], out_keys=[out_key])
     proprio_dim = env.observation_spec["proprio"].shape[-1]
     image_key, joint_key = f"{out_key}_image", f"{out_key}_joint"
+    num_tokens = 1 if image_feature == "cls" else mae.encoder.num_patches
     return TensorDictSequential(
-        TensorDictModule(ImageProjector(mae.encoder.norm, embed_dim), ["cls_feature"], [image_key]),
+        TensorDictModule(ImageProjector(mae.encoder.norm, embed_dim, num_tokens), ["image_feature"], [image_key]),
         TensorDictModule(JointEmbedder(proprio_dim, embed_dim), ["proprio"], [joint_key]),
         TensorDictModule(ConcatEmbeddings(), [image_key, joint_key], [out_key]),
     )
@@ -154,23 +158,27 @@ def build_policy(
     autocast: bool,
     device: torch.device,
     shared_embedding: bool = True,
+    image_feature: str = "cls",
 ) -> PolicyModules:
     """Actor-critic: pixels + proprio through ``mae.encoder`` when ``mae`` is given, else the oracle state.
 
     ``shared_embedding`` (MVP): actor and critic read one image projection and joint embedding, which the value
     loss trains too; otherwise the critic has its own (``value_embedding``) and the actor's is trained by the
-    policy loss alone.
+    policy loss alone. ``image_feature``: what the image projection reads, MVP's ``"cls"`` token or every patch
+    token side by side (``"patch_grid"``).
     """
     action_dim = env.action_spec.shape[-1]
     if mae is None:
         feature_extractor, head_dim = None, env.observation_spec["state"].shape[-1]
     else:
         feature_extractor = TensorDictModule(
-            FrozenFeatureExtractor(mae.encoder, autocast=autocast), in_keys=["pixels"], out_keys=["cls_feature"]
+            FrozenFeatureExtractor(mae.encoder, autocast=autocast, feature=image_feature),
+            in_keys=["pixels"],
+            out_keys=["image_feature"],
         )
         head_dim = 2 * embed_dim
     value_key = "embedding" if shared_embedding else "value_embedding"
-    common = embedding_module(env, mae, embed_dim, "embedding")
+    common = embedding_module(env, mae, embed_dim, "embedding", image_feature)
     actor_head = TensorDictModule(
         GaussianActorHead(head_dim, action_dim, hidden_sizes, init_log_std),
         in_keys=["embedding"],
@@ -188,7 +196,8 @@ def build_policy(
         actor, critic = actor_critic.get_policy_operator(), actor_critic.get_value_operator()
     else:
         actor = gaussian(TensorDictSequential(common, actor_head)).to(device)
-        critic = TensorDictSequential(embedding_module(env, mae, embed_dim, value_key), value_head).to(device)
+        value_embedding = embedding_module(env, mae, embed_dim, value_key, image_feature)
+        critic = TensorDictSequential(value_embedding, value_head).to(device)
     rollout = actor if feature_extractor is None else TensorDictSequential(feature_extractor, actor)
     return PolicyModules(actor, critic, rollout, feature_extractor, mae)
 

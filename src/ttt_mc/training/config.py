@@ -29,6 +29,7 @@ from ttt_mc._openmp import SPIN_COUNT
 from ttt_mc.errors import ConfigError
 from ttt_mc.models.checkpoints import BUILTIN, CheckpointError, check_checkpoint
 from ttt_mc.models.mae import SIZES, ViTSize
+from ttt_mc.models.policy import IMAGE_FEATURES
 from ttt_mc.ttt.adaptation import OPTIMIZERS
 
 MAX_COUNT = 10**9  # counts beyond this are typos (1e12), not settings
@@ -154,6 +155,7 @@ class PPOConfig:
     init_log_std: float = setting("a number in [-10, 10]", lambda value: -10 <= value <= 10)
     embed_dim: int = count()
     shared_embedding: bool
+    image_feature: str = one_of(IMAGE_FEATURES)
     hidden_sizes: list[int] = setting(
         "a non-empty list of positive integers", lambda sizes: bool(sizes) and all(0 < s <= MAX_COUNT for s in sizes)
     )
@@ -437,6 +439,7 @@ RESUME_FIXED = (
     "scale.image_size",
     "ppo.embed_dim",
     "ppo.shared_embedding",
+    "ppo.image_feature",
     "ppo.hidden_sizes",
 )
 
@@ -537,7 +540,8 @@ def estimate_memory(config: TrainConfig) -> MemoryEstimate:
     scale, method, ppo = config.scale, config.method, config.ppo
     frames = scale.num_envs * scale.horizon
     size = SIZES[config.encoder.name]
-    feature = size.embed_dim if method.pixels else 0
+    tokens = 1 if ppo.image_feature == "cls" else (scale.image_size // size.patch_size) ** 2
+    feature = tokens * size.embed_dim if method.pixels else 0
     # per frame: observation and next observation (proprio + state <= 128 floats), action stats, cached features
     floats_per_frame = 2 * 128 + 4 * 32 + 2 * feature + 16
     parts = {"rollout tensors": 2 * frames * floats_per_frame * 4}

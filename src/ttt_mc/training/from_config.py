@@ -55,6 +55,7 @@ def policy_from_config(
         autocast=cfg.autocast,
         device=device,
         shared_embedding=ppo.shared_embedding,
+        image_feature=ppo.get("image_feature", "cls"),  # runs saved before the setting existed read the cls token
     )
 
 

@@ -1,8 +1,8 @@
 """The PPO loop of TTT-MC, readable top to bottom (CleanRL style, TorchRL parts).
 
 One iteration: collect ``num_envs x horizon`` steps with TorchRL's ``Collector`` (the ViT runs once per step and
-its CLS feature is cached in the batch) -> GAE once -> ``epochs x minibatches`` ClipPPOLoss steps with PixMC's
-cosine learning rate (:func:`ppo_update`) -> the TTT hook (every K iterations, encoder-only masked
+its CLS feature, or its patch tokens, is cached in the batch) -> GAE once -> ``epochs x minibatches`` ClipPPOLoss
+steps with PixMC's cosine learning rate (:func:`ppo_update`) -> the TTT hook (every K iterations, encoder-only masked
 reconstruction on the pixels of the replay buffer) -> every ``eval.every`` iterations a deterministic
 evaluation on a separate env -> metrics row, checkpoint (:class:`TrainState`). The defaults are PixMC's
 (docs/pixmc_spec.md §3); see ``conf/config.yaml``.
@@ -70,18 +70,18 @@ def cosine_lr(lr0: float, iteration: float, max_iterations: int) -> float:
 
 
 def add_next_features(batch: TensorDictBase, extractor: TensorDictModule) -> None:
-    """Fill ``("next", "cls_feature")`` for GAE without re-encoding the whole batch.
+    """Fill ``("next", "image_feature")`` for GAE without re-encoding the whole batch.
 
     Inside a trajectory the next observation is the following step's observation, whose feature is already
     cached; only the last step of the batch and episode ends (where the env was reset) need the ViT.
     """
-    features = batch["cls_feature"]
+    features = batch["image_feature"]
     next_features = torch.cat([features[:, 1:], torch.zeros_like(features[:, :1])], dim=1)
     needs_encoding = batch["next", "done"].squeeze(-1).clone()
     needs_encoding[:, -1] = True
     pixels = batch["next", "pixels"][needs_encoding]
     next_features[needs_encoding] = extractor.module(pixels)
-    batch["next", "cls_feature"] = next_features
+    batch["next", "image_feature"] = next_features
 
 
 def normalize_advantage(batch: TensorDictBase) -> None:
