@@ -133,6 +133,20 @@ def test_oracle_goal_references_are_curves_of_their_own(tmp_path):
     assert len(set(colors.values())) == 5
 
 
+def test_a_patch_grid_policy_is_a_curve_of_its_own_beside_its_method(tmp_path):
+    sweep = tmp_path / "sweep"
+    for feature, final in (("cls", 0.3), ("patch_grid", 0.1)):
+        run = make_run(sweep / f"image_feature={feature}", "mvp", 0, [final * i / 9 for i in range(10)], ttt_lr=None)
+        config = OmegaConf.load(run / "config.yaml")
+        config.ppo = {"image_feature": feature}
+        OmegaConf.save(config, run / "config.yaml")
+    text = write_report(sweep, tmp_path / "results.md", reps=100).read_text()
+    for label, percent in (("mvp", "30.0"), ("mvp (patch grid)", "10.0")):
+        assert re.search(rf"\| franka_reach \| {re.escape(label)} \| 1 \| 80 \| {percent} \[", text)
+    colors = label_colors(["mvp", "mvp (patch grid)", "ttt"])
+    assert len(set(colors.values())) == 3
+
+
 def test_episode_returns_get_a_figure_and_a_column_when_every_run_logs_them(tmp_path):
     sweep = tmp_path / "sweep"
     for seed in range(3):

@@ -49,6 +49,7 @@ RUN_FIELDS: dict[str, tuple[str, ...]] = {
     "distractor": ("task.env.distractor",),
     "object": ("task.env.object",),
     "oracle_goal": ("task.env.oracle_goal",),
+    "image_feature": ("ppo.image_feature",),
 }
 # column -> the names an evaluation's summary, config or path may give it.
 EVAL_FIELDS: dict[str, tuple[str, ...]] = {
