@@ -185,21 +185,28 @@ def test_task_variant_overrides_reach_the_scene(task):
     assert any("distractor" in name for name in bodies), sorted(bodies)
 
 
-@pytest.mark.parametrize("shared", [True, False])
-def test_the_value_loss_trains_the_embedding_only_when_it_is_shared(shared):
+def one_loss_backward(cfg, mae, loss_term: str):
+    """Collect one 8-step batch on 2 envs with ``cfg``'s policy and back-propagate one term of its PPO loss:
+    (policy, batch)."""
     from ttt_mc.training.from_config import env_from_config, loss_from_config, policy_from_config
 
-    cfg = tiny_cfg("mvp", f"ppo.shared_embedding={str(shared).lower()}")
     env = env_from_config(cfg, num_envs=2, seed=0)
     try:
-        policy = policy_from_config(cfg, env, builtin_mae(), torch.device("cpu"))
+        policy = policy_from_config(cfg, env, mae, torch.device("cpu"))
         loss, gae = loss_from_config(cfg, policy)
         collector = builders.build_collector(env, policy.rollout_policy, frames_per_batch=8, device="cpu")
         batch = next(iter(collector))
         batch = ppo_module.compute_advantages(batch, gae, policy.feature_extractor, timeout_is_terminal=True)
-        loss(batch.reshape(-1))["loss_critic"].backward()
+        loss(batch.reshape(-1))[loss_term].backward()
     finally:
         collector.shutdown()
+    return policy, batch
+
+
+@pytest.mark.parametrize("shared", [True, False])
+def test_the_value_loss_trains_the_embedding_only_when_it_is_shared(shared):
+    cfg = tiny_cfg("mvp", f"ppo.shared_embedding={str(shared).lower()}")
+    policy, _ = one_loss_backward(cfg, builtin_mae(), "loss_critic")
     actor = {id(p): name for name, p in policy.actor.named_parameters()}
     critic = {id(p): name for name, p in policy.critic.named_parameters()}
     shared_params = actor.keys() & critic.keys()
@@ -214,20 +221,8 @@ def test_the_value_loss_trains_the_embedding_only_when_it_is_shared(shared):
 
 
 def test_a_patch_grid_policy_caches_every_patch_token_and_trains_its_projection_on_them():
-    from ttt_mc.training.from_config import env_from_config, loss_from_config, policy_from_config
-
-    cfg = tiny_cfg("mvp", "ppo.image_feature=patch_grid")
     mae = builtin_mae()
-    env = env_from_config(cfg, num_envs=2, seed=0)
-    try:
-        policy = policy_from_config(cfg, env, mae, torch.device("cpu"))
-        loss, gae = loss_from_config(cfg, policy)
-        collector = builders.build_collector(env, policy.rollout_policy, frames_per_batch=8, device="cpu")
-        batch = next(iter(collector))
-        batch = ppo_module.compute_advantages(batch, gae, policy.feature_extractor, timeout_is_terminal=True)
-        loss(batch.reshape(-1))["loss_objective"].backward()
-    finally:
-        collector.shutdown()
+    policy, batch = one_loss_backward(tiny_cfg("mvp", "ppo.image_feature=patch_grid"), mae, "loss_objective")
     patches = mae.encoder.num_patches  # 4 at 32 px
     assert batch["image_feature"].shape == (2, 4, patches, mae.encoder.embed_dim)
     first = batch["pixels"][:, 0]
