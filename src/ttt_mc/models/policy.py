@@ -61,11 +61,8 @@ class FrozenFeatureExtractor(nn.Module):
         images = normalize_pixels(pixels)
         encoder = self._inference_encoder(images.device)
         with encoder_autocast(images.device, enabled=self.autocast):
-            if self.feature == "cls":
-                features = encoder.forward_features(images)
-            else:
-                features = encoder.forward_tokens(images)[:, 1:]
-        return features.float()
+            tokens = encoder.forward_tokens(images)
+        return (tokens[:, 0] if self.feature == "cls" else tokens[:, 1:]).float()
 
 
 class ImageProjector(nn.Module):
