@@ -220,6 +220,23 @@ def test_the_value_loss_trains_the_embedding_only_when_it_is_shared(shared):
         assert not trained_by_value
 
 
+def test_a_run_saved_before_ppo_image_feature_existed_builds_its_cls_policy():
+    from omegaconf import open_dict
+
+    from ttt_mc.training.from_config import env_from_config, policy_from_config
+
+    cfg = tiny_cfg("mvp")
+    with open_dict(cfg):
+        del cfg.ppo["image_feature"]  # as in the config.yaml of a run folder written before the setting
+    env = env_from_config(cfg, num_envs=2, seed=0)
+    try:
+        policy = policy_from_config(cfg, env, builtin_mae(), torch.device("cpu"))
+    finally:
+        env.close()
+    assert policy.feature_extractor.module.feature == "cls"
+    assert policy.actor.module[0].module[0].module.proj.in_features == 192
+
+
 def test_a_patch_grid_policy_caches_every_patch_token_and_trains_its_projection_on_them():
     mae = builtin_mae()
     policy, batch = one_loss_backward(tiny_cfg("mvp", "ppo.image_feature=patch_grid"), mae, "loss_objective")
