@@ -16,51 +16,19 @@ import argparse
 import time
 
 import torch
+from flops import MATMUL_SIZE, matmul_peak, training_flops_per_image
 
 from ttt_mc.models import build_mae
-from ttt_mc.models.mae import ViTSize, vit_size
+from ttt_mc.models.mae import vit_size
 from ttt_mc.models.precision import bf16_supported
 from ttt_mc.pretrain.train import PretrainSettings, make_optimizer, train_step
 
 MASK_RATIO = 0.75
 BATCH = {112: 64, 224: 32}
 TIMED_STEPS = 4
-MATMUL_SIZE = 2048
-MATMUL_REPEATS = 10
 # One thread by default: on a shared 2-core machine two OpenMP threads wait on each other and run 5-10x
 # slower than one (measured 2.5 vs 21.6 img/s at 224 px while other jobs ran).
 DEFAULT_THREADS = 1
-
-
-def block_flops(tokens: int, width: int, mlp_ratio: float) -> float:
-    """Multiply-adds x 2 of one transformer block: qkv, proj, two MLP layers, QK^T and AV."""
-    linear = 2 * tokens * width * width * (3 + 1 + 2 * mlp_ratio)
-    attention = 2 * 2 * tokens * tokens * width
-    return linear + attention
-
-
-def training_flops_per_image(size: ViTSize, img_size: int, mask_ratio: float) -> float:
-    """Analytic forward FLOPs of one masked MAE sample, times 3 for forward + backward."""
-    patches = (img_size // size.patch_size) ** 2
-    patch_dim = size.patch_size**2 * 3
-    visible = int(patches * (1 - mask_ratio)) + 1
-    forward = 2 * patches * patch_dim * size.embed_dim
-    forward += size.depth * block_flops(visible, size.embed_dim, size.mlp_ratio)
-    forward += 2 * visible * size.embed_dim * size.decoder_embed_dim
-    forward += size.decoder_depth * block_flops(patches + 1, size.decoder_embed_dim, size.mlp_ratio)
-    forward += 2 * (patches + 1) * size.decoder_embed_dim * patch_dim
-    return 3 * forward
-
-
-def matmul_peak(dtype: torch.dtype) -> float:
-    """FLOP/s of a large square matmul in ``dtype``: the practical peak this machine offers."""
-    a = torch.randn(MATMUL_SIZE, MATMUL_SIZE, dtype=dtype)
-    b = torch.randn(MATMUL_SIZE, MATMUL_SIZE, dtype=dtype)
-    a @ b
-    start = time.perf_counter()
-    for _ in range(MATMUL_REPEATS):
-        a @ b
-    return 2 * MATMUL_SIZE**3 * MATMUL_REPEATS / (time.perf_counter() - start)
 
 
 def train_imgs_per_s(img_size: int, bf16: bool) -> float:

@@ -24,6 +24,7 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
+from flops import encoder_flops_per_image, matmul_peak  # noqa: E402
 from hydra import compose, initialize_config_dir  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
 from tensordict import TensorDict  # noqa: E402
@@ -35,6 +36,7 @@ from ttt_mc._paths import config_dir  # noqa: E402
 from ttt_mc.envs.pixmc_env import PixMCEnv  # noqa: E402
 from ttt_mc.envs.render import LocalRenderer, RenderPool  # noqa: E402
 from ttt_mc.envs.sim import BatchSim  # noqa: E402
+from ttt_mc.models.mae import vit_size  # noqa: E402
 from ttt_mc.models.policy import FrozenFeatureExtractor, GaussianActorHead  # noqa: E402
 from ttt_mc.models.precision import cpu_has_fast_bf16  # noqa: E402
 from ttt_mc.training import ppo, train  # noqa: E402
@@ -217,12 +219,25 @@ def ttt_round_alone(cfg: DictConfig, mae, pixels: torch.Tensor) -> float:
     return time_per_call(hook.adapt, 1)
 
 
-def print_stage_table(title: str, in_loop: dict[str, float], alone: dict[str, float]) -> None:
-    print(f"{title}: seconds per iteration, in the loop | measured alone")
+def encoder_floor(cfg: DictConfig) -> float:
+    """Seconds per iteration the encoder's matrix products take at this machine's matmul peak (bf16 where the
+    loop autocasts to it): what no kernel, batching or threading can beat on this CPU."""
+    images = cfg.scale.num_envs * cfg.scale.horizon
+    flops = images * encoder_flops_per_image(vit_size(cfg.encoder.name), cfg.scale.image_size)
+    bf16 = cfg.autocast and cpu_has_fast_bf16()
+    return flops / matmul_peak(torch.bfloat16 if bf16 else torch.float32)
+
+
+def print_stage_table(
+    title: str, in_loop: dict[str, float], alone: dict[str, float], floor: dict[str, float] | None = None
+) -> None:
+    """One row per stage: seconds per iteration in the loop, alone and (where ``floor`` gives one) at its floor."""
+    columns = [alone] if floor is None else [alone, floor]
+    print(f"{title}: seconds per iteration, in the loop | measured alone" + (" | arithmetic floor" if floor else ""))
     for stage in STAGES:
         if stage in in_loop and (in_loop[stage] > 5e-4 or stage in alone):
-            solo = f"{alone[stage]:8.3f}" if stage in alone else f"{'-':>8}"
-            print(f"  {stage:<18} {in_loop[stage]:8.3f} | {solo}")
+            cells = [f"{column[stage]:8.3f}" if stage in column else f"{'-':>8}" for column in columns]
+            print(f"  {stage:<18} {in_loop[stage]:8.3f} | " + " | ".join(cells))
     print(f"  {'wall':<18} {in_loop['wall']:8.3f}")
 
 

@@ -7,15 +7,18 @@ TTT at 64 px it prints each stage's time per iteration in the loop next to the s
 
     python benchmarks/throughput.py [--iterations 20] [--repeats 2] [overrides ...]
 
-Prints ``ttt_steps_per_s_64=`` and ``ttt_steps_per_s_112=`` (targets on 2 cores: >= 1,000 and >= 500); the last
-line is ``ttt_over_mvp_wall_ratio=<number>`` (target <= 1.15; the original paper reports TTT costing about 3x).
+The table's third column is the encoder's arithmetic floor: its matrix products at this machine's matmul peak.
+Prints ``ttt_steps_per_s_64=`` and ``ttt_steps_per_s_112=`` (targets on 2 cores: >= 1,000 and >= 500), then
+``ttt_steps_per_s_64_ceiling=``: the rate if each stage took its time measured alone and the encoder its floor (each
+stage alone keeps both cores busy, so they cannot overlap into less); the last line is
+``ttt_over_mvp_wall_ratio=<number>`` (target <= 1.15; the original paper reports TTT costing about 3x).
 """
 
 from __future__ import annotations
 
 import argparse
 
-from stages import compose_config, load_note, print_stage_table, stages_alone, timed_run
+from stages import compose_config, encoder_floor, load_note, print_stage_table, stages_alone, timed_run
 
 
 def main() -> None:
@@ -55,12 +58,18 @@ def main() -> None:
 
     cfg = compose_config(["method=ttt", "scale.image_size=64", *args.overrides])
     mean = {key: sum(s[key] for s in stages) / len(stages) for key in stages[0]}
-    print_stage_table("ttt at 64 px", mean, stages_alone(cfg))
+    alone = stages_alone(cfg)
+    floor = {"encoder": encoder_floor(cfg)}
+    print_stage_table("ttt at 64 px", mean, alone, floor)
+    # Every stage alone already keeps both cores busy, so the stages cannot overlap into less than their sum.
+    best_iteration = sum({**alone, "env (reward, obs)": mean["env (reward, obs)"], **floor}.values())
+    frames_per_iteration = cfg.scale.num_envs * cfg.scale.horizon
     print(load_note())
     for method, (frames, wall) in totals.items():
         print(f"{method}_steps_per_s={frames / wall:.1f}")
     print(f"ttt_steps_per_s_64={totals['ttt'][0] / totals['ttt'][1]:.1f}")
     print(f"ttt_steps_per_s_112={frames_112 / wall_112:.1f}")
+    print(f"ttt_steps_per_s_64_ceiling={frames_per_iteration / best_iteration:.1f}")
     print(f"ttt_over_mvp_wall_ratio={totals['ttt'][1] / totals['mvp'][1]:.3f}")
 
 
