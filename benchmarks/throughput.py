@@ -61,7 +61,8 @@ def main() -> None:
     alone = stages_alone(cfg)
     floor = {"encoder": encoder_floor(cfg)}
     print_stage_table("ttt at 64 px", mean, alone, floor)
-    # Every stage alone already keeps both cores busy, so the stages cannot overlap into less than their sum.
+    # Every stage alone already keeps both cores busy, so the stages cannot overlap into less than their sum; the env's
+    # reward and observation work has no separate measurement, so its time in the loop stands in.
     best_iteration = sum({**alone, "env (reward, obs)": mean["env (reward, obs)"], **floor}.values())
     frames_per_iteration = cfg.scale.num_envs * cfg.scale.horizon
     print(load_note())
