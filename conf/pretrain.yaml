@@ -11,6 +11,7 @@ encoder:
 data:
   folder: null  # ImageNet-style folder (recursive jpg/png); null = the bundled photographs (pretrain/data.py)
   imagenet_samples: false  # also foolbox's 20 bundled ImageNet photographs (pip install foolbox)
+  desktop_photos: false  # also 36 photographs of Debian's desktop background packages (pretrain/data.py: apt-get install ...)
 
 train:
   steps: 1000

@@ -12,9 +12,11 @@ from PIL import Image
 from ttt_mc.models import CheckpointError, build_mae, build_mae_with_info, save_mae_checkpoint
 from ttt_mc.pretrain import PretrainSettings, pretrain, reconstruction_grid, warmup_decoder
 from ttt_mc.pretrain.data import (
+    DESKTOP_PHOTOS,
     FOOLBOX_IMAGENET_COUNT,
     ImagePool,
     crop_box,
+    desktop_photos,
     heldout_crops,
     heldout_photos,
     load_image_pool,
@@ -208,6 +210,32 @@ def test_imagenet_samples_need_foolbox_and_not_a_folder(tmp_path, monkeypatch):
     monkeypatch.delitem(sys.modules, "foolbox", raising=False)
     with pytest.raises(FileNotFoundError, match="expected 20 imagenet_"):
         natural_photos(imagenet_samples=True)
+
+
+def fake_desktop_backgrounds(root):
+    """Every :data:`DESKTOP_PHOTOS` file under ``root`` as a 300 x 400 photo of one grey level (its index)."""
+    paths = [root / path for paths in DESKTOP_PHOTOS.values() for path in paths]
+    for i, path in enumerate(paths):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        Image.fromarray(np.full((300, 400, 3), 5 * i, np.uint8)).save(path, quality=100)
+    return paths
+
+
+def test_desktop_photos_are_read_shrunk_in_their_listed_order(tmp_path):
+    paths = fake_desktop_backgrounds(tmp_path)
+    assert len(paths) == len(set(paths)) == 36
+    photos = desktop_photos(max_short_side=100, root=tmp_path)
+    assert [img.shape for img in photos] == [(3, 100, 133)] * 36  # short side 300 -> 100, aspect kept
+    assert [int(img.float().mean().round()) for img in photos] == [5 * i for i in range(36)]
+
+
+def test_desktop_photos_name_the_packages_to_install_when_missing(tmp_path):
+    fake_desktop_backgrounds(tmp_path)
+    (tmp_path / DESKTOP_PHOTOS["mate-backgrounds"][3]).unlink()
+    with pytest.raises(FileNotFoundError, match="1 are missing .*FreshFlower.*apt-get install mate-backgrounds"):
+        desktop_photos(max_short_side=100, root=tmp_path)
+    with pytest.raises(ValueError, match="not to data.folder"):
+        load_image_pool(tmp_path, IMG, desktop_photos=True)
 
 
 def test_warmup_decoder_trains_only_the_decoder(tmp_path):

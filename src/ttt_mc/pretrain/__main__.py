@@ -26,7 +26,10 @@ def run(cfg: DictConfig, out_dir: Path) -> None:
         torch.set_num_threads(int(cfg.threads))
     enc = cfg.encoder
     sizes = sorted({size for size, _ in settings.resolutions or [(enc.img_size, 0)]})
-    pool = load_image_pool(cfg.data.folder, max(sizes), imagenet_samples=bool(cfg.data.imagenet_samples))
+    data = cfg.data
+    pool = load_image_pool(
+        data.folder, max(sizes), imagenet_samples=bool(data.imagenet_samples), desktop_photos=bool(data.desktop_photos)
+    )
     heldout = {size: heldout_crops(size, cfg.heldout_crops) for size in sizes} if cfg.heldout_crops else None
     mae, info = build_mae_with_info(enc.name, enc.checkpoint, img_size=enc.img_size)
     mae = mae.to(cfg.device)

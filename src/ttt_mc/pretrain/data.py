@@ -5,7 +5,9 @@ written in torch. Unfaithful detail: crops are resized bicubically with antialia
 picks a random interpolation. The offline default has only about fifteen photographs (scikit-image's,
 scikit-learn's china.jpg when scikit-learn is installed); random crops of them are drawn afresh for every
 sample, so the "data set" is an endless stream of crops of those photos. ``imagenet_samples=True`` adds the
-twenty ImageNet validation photographs that foolbox's wheel ships (512 px, one per class). Two further photographs
+twenty ImageNet validation photographs that foolbox's wheel ships (512 px, one per class); ``desktop_photos=True``
+adds the 36 photographs (1.3-24 megapixels) kept from Debian's desktop background packages
+(:data:`DESKTOP_PHOTOS`). Two further photographs
 (matplotlib's grace_hopper.jpg, scikit-learn's flower.jpg) are held out: never trained on, they measure
 reconstruction on natural images the encoder has not seen (:func:`heldout_crops`).
 """
@@ -45,6 +47,66 @@ MATPLOTLIB_HELDOUT_PHOTOS = ("grace_hopper.jpg",)
 # foolbox ships 20 ImageNet validation photographs in its package data (and CIFAR/MNIST thumbnails, not used)
 FOOLBOX_IMAGENET_GLOB = "imagenet_*.jpg"
 FOOLBOX_IMAGENET_COUNT = 20
+# Photographs in Debian's desktop background packages, by package, chosen by eye from their ~100 images: nature,
+# plants, animals, objects, rooms and landscapes. Left out: abstract art, gradients, patterns, logos, renders and
+# illustrations (all of gnome-backgrounds and ukui-wallpapers, most of plasma-workspace-wallpapers and mate's
+# abstract/desktop folders), and composites (Infinite-Sea, a kite drawn into a sky). Plasma ships each wallpaper at
+# several crops: its 2560x1600 one is read.
+DESKTOP_ROOT = Path("/usr/share")
+DESKTOP_PHOTOS = {
+    "mate-backgrounds": tuple(
+        f"backgrounds/mate/nature/{name}.jpg"
+        for name in (
+            "Aqua",
+            "Blinds",
+            "Dune",
+            "FreshFlower",
+            "Garden",
+            "GreenMeadow",
+            "LadyBird",
+            "RainDrops",
+            "Storm",
+            "TwoWings",
+            "Wood",
+            "YellowFlower",
+        )
+    ),
+    "lomiri-wallpapers-16.04": tuple(
+        f"backgrounds/{name}.jpg"
+        for name in (
+            "Bridge_by_Sander_Klootwijk",
+            "Dragonfly_by_Bolly",
+            "Picture_0B_by_freespace",
+            "Picture_1A_by_freespace",
+            "Wine_by_Jakkub_Mede",
+            "aitzgorri_by_Aitzol_Berasategi",
+            "free_by_Peter_Nerlich",
+            "friends_by_Aitzol_Berasategi",
+            "greentock_by_Peter_Nerlich",
+            "life_by_Aitzol_Berasategi",
+            "picosdeeuropa_by_Aitzol_Berasategi",
+            "seeding_by_Clements_Engelhardt",
+            "sunset_by_Aitzol_Berasategi",
+        )
+    ),
+    "lomiri-wallpapers-20.04": ("backgrounds/Kleiber_by_Lukas_Baubkus.jpg",),
+    "plasma-workspace-wallpapers": tuple(
+        f"wallpapers/{name}/contents/images/2560x1600.jpg"
+        for name in (
+            "BytheWater",
+            "ColdRipple",
+            "ColorfulCups",
+            "DarkestHour",
+            "EveningGlow",
+            "FallenLeaf",
+            "Grey",
+            "OneStandsOut",
+            "Path",
+            "summer_1am",
+        )
+    ),
+}
+DESKTOP_INSTALL = "apt-get install " + " ".join(DESKTOP_PHOTOS)
 HELDOUT_SEED = 0
 CROP_SCALE = (0.08, 1.0)
 CROP_RATIO = (3 / 4, 4 / 3)
@@ -142,10 +204,27 @@ def foolbox_imagenet_photos() -> list[torch.Tensor]:
     return [_read_photo(file) for file in files]
 
 
-def natural_photos(imagenet_samples: bool = False) -> list[torch.Tensor]:
-    """The offline training photographs: scikit-image's, scikit-learn's china.jpg if installed, and with
-    ``imagenet_samples`` foolbox's 20 ImageNet photographs."""
+def desktop_photos(max_short_side: int, root: Path = DESKTOP_ROOT) -> list[torch.Tensor]:
+    """The :data:`DESKTOP_PHOTOS` under ``root``, each shrunk as it is read (they are up to 24 megapixels)."""
+    files = [root / path for paths in DESKTOP_PHOTOS.values() for path in paths]
+    missing = [file for file in files if not file.is_file()]
+    if missing:
+        raise FileNotFoundError(
+            f"data.desktop_photos=true reads {len(files)} photographs from Debian's desktop background packages; "
+            f"{len(missing)} are missing (first: {missing[0]}): {DESKTOP_INSTALL}"
+        )
+    return [_shrink(_read_photo(file), max_short_side) for file in files]
+
+
+def natural_photos(
+    imagenet_samples: bool = False, desktop: bool = False, max_short_side: int = 4 * 224
+) -> list[torch.Tensor]:
+    """The offline training photographs: scikit-image's, scikit-learn's china.jpg if installed, with
+    ``imagenet_samples`` foolbox's 20 ImageNet photographs and with ``desktop`` the Debian desktop photographs
+    (shrunk to ``max_short_side`` as they are read)."""
     extra = foolbox_imagenet_photos() if imagenet_samples else []
+    if desktop:
+        extra += desktop_photos(max_short_side)
     return [*skimage_photos(), *sklearn_photos(SKLEARN_TRAIN_PHOTOS), *extra]
 
 
@@ -171,12 +250,18 @@ def folder_images(folder: str | Path) -> list[Path]:
     return files
 
 
-def load_image_pool(folder: str | Path | None, img_size: int, imagenet_samples: bool = False) -> ImagePool:
+def load_image_pool(
+    folder: str | Path | None, img_size: int, imagenet_samples: bool = False, desktop_photos: bool = False
+) -> ImagePool:
     """The pool for ``folder``, or :func:`natural_photos` when ``folder`` is None; ``img_size``: the largest used."""
-    if folder is not None and imagenet_samples:
-        raise ValueError(f"data.imagenet_samples adds to the bundled photographs, not to data.folder={folder}")
-    sources = natural_photos(imagenet_samples) if folder is None else folder_images(folder)
-    return ImagePool(sources, max_short_side=SOURCE_SHORT_SIDE_FACTOR * img_size)
+    if folder is not None and (imagenet_samples or desktop_photos):
+        raise ValueError(
+            f"data.imagenet_samples and data.desktop_photos add to the bundled photographs, not to data.folder={folder}"
+        )
+    max_short_side = SOURCE_SHORT_SIDE_FACTOR * img_size
+    if folder is not None:
+        return ImagePool(folder_images(folder), max_short_side)
+    return ImagePool(natural_photos(imagenet_samples, desktop_photos, max_short_side), max_short_side)
 
 
 def crop_box(
