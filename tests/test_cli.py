@@ -33,7 +33,7 @@ def test_cli_trains_ttt_and_resumes(tmp_path):
     )
     assert first.returncode == 0, first.stderr[-3000:]
     assert {"config.yaml", "metrics.csv", "checkpoint.pt", "curves.png"} <= {p.name for p in run_dir.iterdir()}
-    assert "success_rate=" in first.stdout
+    assert f"run folder: {run_dir}" in first.stdout and "reached: " in first.stdout
     second = run_cli(f"resume={run_dir}", "scale.iterations=3", cwd=tmp_path)
     assert second.returncode == 0, second.stderr[-3000:]
     assert len((run_dir / "metrics.csv").read_text().splitlines()) == 1 + 3

@@ -104,6 +104,7 @@ def _report(error: UserError) -> None:
 @hydra.main(config_path=str(config_dir()), config_name="config", version_base=None)
 def train_app(cfg: DictConfig) -> None:
     from ttt_mc.training import TrainingInterrupted, train  # heavy imports after Hydra has parsed the command line
+    from ttt_mc.training.summary import run_summary
 
     run_dir = HydraConfig.get().runtime.output_dir
     try:
@@ -119,11 +120,7 @@ def train_app(cfg: DictConfig) -> None:
     except TrainingInterrupted as stopped:  # SIGINT/SIGTERM: checkpointed at the last finished iteration
         print(stopped, file=sys.stderr)
         sys.exit(stopped.exit_code)
-    last = rows[-1] if rows else {}
-    print(
-        f"run folder: {run_dir}\n"
-        f"frames={last.get('frames', 0)} success_rate={last.get('success_rate', 0.0):.3f} fps={last.get('fps', 0.0)}"
-    )
+    print("\n".join(run_summary(rows, cfg, run_dir)))
 
 
 def main() -> None:

@@ -1,0 +1,83 @@
+"""The lines a training run ends with: what it reached, what committed runs reached at the same budget, where
+its files are and what to run next, so that a newcomer can tell whether 0 % success is expected.
+
+The committed runs live in ``docs/results/``, which the installed package does not hold, so their few figures
+are copied into ``committed_figures.yaml`` beside this module; ``tests/test_summary.py`` checks each against its
+run's ``metrics.csv`` so that they cannot drift.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+FIGURES_FILE = Path(__file__).with_name("committed_figures.yaml")
+METHOD_ORDER = ("oracle", "mvp", "ttt")
+
+
+@dataclass(frozen=True)
+class CommittedFigure:
+    """A committed run's success rate and episode return at ``frames`` env steps (see ``FIGURES_FILE``)."""
+
+    task: str
+    method: str
+    preset: str
+    frames: int
+    success_rate: float
+    episode_return: float
+    source: str  # the run folder, relative to docs/results/
+    differs: str = ""
+
+
+@cache
+def all_committed_figures() -> tuple[CommittedFigure, ...]:
+    """Every entry of ``FIGURES_FILE``."""
+    return tuple(CommittedFigure(**entry) for entry in OmegaConf.to_container(OmegaConf.load(FIGURES_FILE)))
+
+
+def committed_figures(task: str, preset: str, frames: int) -> list[CommittedFigure]:
+    """The committed figures for ``task`` at ``scale=preset`` after exactly ``frames`` env steps, oracle first."""
+    found = [f for f in all_committed_figures() if (f.task, f.preset, f.frames) == (task, preset, frames)]
+    return sorted(found, key=lambda figure: METHOD_ORDER.index(figure.method))
+
+
+def _figure_line(figure: CommittedFigure) -> str:
+    differs = f"; {figure.differs}" if figure.differs else ""
+    return (
+        f"  {figure.method:<6} {100 * figure.success_rate:5.1f} % success, return {figure.episode_return:.1f}"
+        f"  (docs/results/{figure.source}{differs})"
+    )
+
+
+def run_summary(rows: Sequence[Mapping], cfg: DictConfig, run_dir: str | Path) -> list[str]:
+    """The closing lines of a run of ``cfg`` with metrics ``rows`` in ``run_dir``: its folder, what it reached,
+    the committed figures at its budget (or that there are none) and the next commands."""
+    run_dir = Path(run_dir)
+    task, method, preset = cfg.task.name, cfg.method.name, cfg.scale.name
+    lines = [f"run folder: {run_dir}  (curves.png: success and return against env steps; metrics.csv: every iteration)"]
+    frames = int(rows[-1]["frames"]) if rows else 0
+    if rows:
+        last = rows[-1]
+        lines.append(
+            f"reached: {100 * last['success_rate']:.1f} % success, episode return {last['episode_return']:.1f}"
+            f" (last {last['episodes']} training episodes) after {frames:,} env steps at {last['fps']:.0f} steps/s"
+        )
+    else:
+        lines.append("reached: no iteration finished")
+    figures = committed_figures(task, preset, frames)
+    if figures:
+        lines.append(f"expected at this budget (committed seed-0 runs of {task}, scale={preset}, {frames:,} steps):")
+        lines += [_figure_line(figure) for figure in figures]
+    else:
+        lines.append(f"expected: no committed run of {task} at scale={preset} with {frames:,} steps to compare with")
+    lines += ["next:", f"  python -m ttt_mc.evaluate run={run_dir}    # deterministic episodes, into its eval/"]
+    if preset == "cpu":
+        command = f"python -m ttt_mc task={task} method={method} scale=cpu_long"
+        lines.append(f"  {command}    # 1.64 M steps, enough for the oracle to reach: about an hour on 2 cores")
+    sweep = run_dir.parent
+    lines.append(f"  python -m ttt_mc.report {sweep} --out {sweep / 'report.md'}    # tables and figures of its runs")
+    return lines
