@@ -47,10 +47,10 @@ def test_summary_of_the_main_job_names_reached_expected_and_next():
         run_summary([last_row(1024), last_row(122_880)], run_config("franka_reach", "ttt", "cpu"), RUN_DIR)
     )
     assert f"run folder: {RUN_DIR}" in text and "curves.png" in text
-    assert "reached: 0.0 % success, episode return 36.2" in text and "122,880 env steps" in text
+    assert "reached: 0.0 % success, return 36.2" in text and "122,880 env steps" in text
     oracle, mvp = committed_figures("franka_reach", "cpu", 122_880)
     for figure in (oracle, mvp):
-        expected = f"{figure.method:<6} {100 * figure.success_rate:5.1f} % success, return {figure.episode_return:.1f}"
+        expected = f"{figure.method:<6} {100 * figure.success_rate:5.1f} % success, return {figure.episode_return:6.1f}"
         assert expected in text
     assert f"docs/results/{oracle.source}" in text
     assert f"python -m ttt_mc.evaluate run={RUN_DIR}" in text
@@ -64,8 +64,8 @@ def test_summary_of_the_main_job_names_reached_expected_and_next():
 )
 def test_summary_without_committed_figures_says_so(task, preset, frames):
     lines = run_summary([last_row(frames, 0.5)], run_config(task, "mvp", preset), RUN_DIR)
-    assert f"expected: no committed run of {task} at scale={preset} with {frames:,} steps" in "\n".join(lines)
-    assert [line for line in lines if "% success" in line] == [lines[1]], "only the run's own figure"
+    assert f"what to expect: no committed run of {task} at scale={preset} with {frames:,} steps" in "\n".join(lines)
+    assert [line for line in lines if "% success" in line] == [lines[2]], "only the run's own figure"
 
 
 def test_summary_of_a_run_without_iterations():

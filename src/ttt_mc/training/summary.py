@@ -46,10 +46,10 @@ def committed_figures(task: str, preset: str, frames: int) -> list[CommittedFigu
 
 
 def _figure_line(figure: CommittedFigure) -> str:
-    differs = f"; {figure.differs}" if figure.differs else ""
+    differs = f" ({figure.differs})" if figure.differs else ""
     return (
-        f"  {figure.method:<6} {100 * figure.success_rate:5.1f} % success, return {figure.episode_return:.1f}"
-        f"  (docs/results/{figure.source}{differs})"
+        f"  {figure.method:<6} {100 * figure.success_rate:5.1f} % success, return {figure.episode_return:6.1f}"
+        f"  docs/results/{figure.source}{differs}"
     )
 
 
@@ -58,26 +58,35 @@ def run_summary(rows: Sequence[Mapping], cfg: DictConfig, run_dir: str | Path) -
     the committed figures at its budget (or that there are none) and the next commands."""
     run_dir = Path(run_dir)
     task, method, preset = cfg.task.name, cfg.method.name, cfg.scale.name
-    lines = [f"run folder: {run_dir}  (curves.png: success and return against env steps; metrics.csv: every iteration)"]
+    lines = [
+        f"run folder: {run_dir}",
+        "  curves.png: success and return against env steps; metrics.csv: one row per iteration",
+    ]
     frames = int(rows[-1]["frames"]) if rows else 0
     if rows:
         last = rows[-1]
         lines.append(
-            f"reached: {100 * last['success_rate']:.1f} % success, episode return {last['episode_return']:.1f}"
-            f" (last {last['episodes']} training episodes) after {frames:,} env steps at {last['fps']:.0f} steps/s"
+            f"reached: {100 * last['success_rate']:.1f} % success, return {last['episode_return']:.1f} over the last"
+            f" {last['episodes']} training episodes, after {frames:,} env steps ({last['fps']:.0f} steps/s)"
         )
     else:
         lines.append("reached: no iteration finished")
     figures = committed_figures(task, preset, frames)
     if figures:
-        lines.append(f"expected at this budget (committed seed-0 runs of {task}, scale={preset}, {frames:,} steps):")
+        lines.append(
+            f"what to expect: committed runs at this budget ({task}, scale={preset}, {frames:,} steps, seed 0)"
+        )
         lines += [_figure_line(figure) for figure in figures]
     else:
-        lines.append(f"expected: no committed run of {task} at scale={preset} with {frames:,} steps to compare with")
+        lines.append(
+            f"what to expect: no committed run of {task} at scale={preset} with {frames:,} steps to compare with"
+        )
     lines += ["next:", f"  python -m ttt_mc.evaluate run={run_dir}    # deterministic episodes, into its eval/"]
     if preset == "cpu":
         command = f"python -m ttt_mc task={task} method={method} scale=cpu_long"
-        lines.append(f"  {command}    # 1.64 M steps, enough for the oracle to reach: about an hour on 2 cores")
+        lines.append(f"  {command}    # 1.64 M steps, where the oracle reaches: about an hour")
     sweep = run_dir.parent
-    lines.append(f"  python -m ttt_mc.report {sweep} --out {sweep / 'report.md'}    # tables and figures of its runs")
+    lines.append(
+        f"  python -m ttt_mc.report {sweep} --out {sweep / 'report.md'}    # tables and figures of the runs there"
+    )
     return lines
