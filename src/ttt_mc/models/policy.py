@@ -17,7 +17,7 @@ from ttt_mc.models.mae import ViTEncoder, normalize_pixels
 from ttt_mc.models.precision import bf16_supported, encoder_autocast, with_bf16_matmul_weights
 
 # What the policy reads of the encoder's tokens: MVP's cls token, or every patch token side by side (a departure
-# from MVP: a linear probe reads the goal's image position better from them; README, "Representation probe").
+# from MVP: a linear probe reads the goal's image position better from them; docs/probe.md).
 IMAGE_FEATURES = ("cls", "patch_grid")
 
 
