@@ -1,0 +1,62 @@
+"""PPO learns: oracle PPO on FrankaReach, at a small preset, raises its episode return well above its start.
+
+The other training tests check that PPO moves the policy; this one checks that it moves it the right way, so a
+flipped advantage sign or a dropped policy loss fails the suite. About a minute on 2 cores with 1 torch thread.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from ttt_mc._paths import config_dir
+from ttt_mc.training import train
+
+LEARNING_PRESET = [
+    "method=oracle",
+    "task=franka_reach",
+    "scale.num_envs=64",
+    "scale.horizon=32",
+    "scale.iterations=50",  # 102,400 steps, the cosine schedule over them
+    "scale.checkpoint_every=50",
+    "scale.num_workers=1",
+    "scale.physics_threads=1",
+    "scale.threads=1",
+    "ppo.success_window=64",  # about the last episode of each env: the end of the run, not 19 iterations back
+    "eval.every=0",
+    "logger=none",
+    "progress=false",
+]
+# Measured at this preset: episode return, mean of the first 5 rows -> mean of the last 5; success of the last row.
+#   seed 0:  9.6 -> 101.1 (+91.5), success 10/64
+#   seed 1: 11.3 ->  98.2 (+86.8), success  7/64
+#   seed 2: 11.2 ->  90.5 (+79.3), success  7/64
+#   seed 3: 10.3 ->  91.3 (+81.0), success 11/64
+#   seed 4:  9.2 ->  90.5 (+81.2), success  5/64
+#   seed 0, advantage sign flipped: 9.6 -> 2.2 (-7.4), success 0/64; policy loss dropped: 10.0 -> 13.1 (+3.1), 0/64
+MIN_RETURN_GAIN = 40.0  # half the smallest gain measured, 13 times the gain without a policy loss
+MIN_FINAL_SUCCESS = 2 / 64  # the untrained policy succeeds in none of its episodes
+
+
+def train_learning_preset(run_dir, seed: int) -> list[dict]:
+    """Train the preset with ``seed`` into ``run_dir``; its metrics rows, one per iteration."""
+    with initialize_config_dir(str(config_dir()), version_base=None):
+        cfg = compose("config", overrides=[*LEARNING_PRESET, f"seed={seed}"])
+    return train(cfg, run_dir)
+
+
+def mean_return(rows: list[dict]) -> float:
+    """Mean of the rows' episode returns (a row before the first finished episode has none: NaN)."""
+    returns = [row["episode_return"] for row in rows if not math.isnan(row["episode_return"])]
+    return sum(returns) / len(returns)
+
+
+@pytest.mark.slow
+def test_oracle_ppo_raises_the_episode_return_on_franka_reach(tmp_path):
+    rows = train_learning_preset(tmp_path, seed=0)
+    start, end = mean_return(rows[:5]), mean_return(rows[-5:])
+    curve = [round(row["episode_return"], 1) for row in rows]
+    assert end - start >= MIN_RETURN_GAIN, f"episode return {start:.1f} -> {end:.1f}, per iteration: {curve}"
+    assert rows[-1]["success_rate"] >= MIN_FINAL_SUCCESS, f"success rate {rows[-1]['success_rate']}, return {curve}"
