@@ -1,12 +1,14 @@
 """PPO learns: oracle PPO on FrankaReach, at a small preset, raises its episode return well above its start.
 
 The other training tests check that PPO moves the policy; this one checks that it moves it the right way, so a
-flipped advantage sign or a dropped policy loss fails the suite. About a minute on 2 cores with 1 torch thread.
+flipped advantage sign or a dropped policy loss fails the suite. About a minute of CPU time with 1 torch thread
+(the wall time grows with what else runs on the machine).
 """
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 from hydra import compose, initialize_config_dir
@@ -35,12 +37,12 @@ LEARNING_PRESET = [
 #   seed 2: 11.2 ->  90.5 (+79.3), success  7/64
 #   seed 3: 10.3 ->  91.3 (+81.0), success 11/64
 #   seed 4:  9.2 ->  90.5 (+81.2), success  5/64
-#   seed 0, advantage sign flipped: 9.6 -> 2.2 (-7.4), success 0/64; policy loss dropped: 10.0 -> 13.1 (+3.1), 0/64
-MIN_RETURN_GAIN = 40.0  # half the smallest gain measured, 13 times the gain without a policy loss
+#   seed 0, advantage sign flipped: 9.4 -> 2.2 (-7.3), success 0/64; policy loss dropped: 9.6 -> 13.4 (+3.8), 0/64
+MIN_RETURN_GAIN = 40.0  # half the smallest gain measured, ten times the gain without a policy loss
 MIN_FINAL_SUCCESS = 2 / 64  # the untrained policy succeeds in none of its episodes
 
 
-def train_learning_preset(run_dir, seed: int) -> list[dict]:
+def train_learning_preset(run_dir: Path, seed: int) -> list[dict]:
     """Train the preset with ``seed`` into ``run_dir``; its metrics rows, one per iteration."""
     with initialize_config_dir(str(config_dir()), version_base=None):
         cfg = compose("config", overrides=[*LEARNING_PRESET, f"seed={seed}"])
