@@ -22,6 +22,11 @@ adapt:                # deployment-time TTT: adapt=off | episodic | online
   mask_ratio: 0.75
   optimizer: sgd      # sgd | adam | adamw
   lr: 1.0e-3
+  loss_on_visible: false  # TTT variants as method.ttt's (conf/method/ttt.yaml); defaults: the paper's TTT
+  trainable: all      # all | norms | last_blocks
+  last_blocks: 2
+  anchor: none        # none | weights | features: a pull to the trained encoder
+  anchor_weight: 1.0
 gif:
   enabled: true       # one episode of env 0: wrist view beside the overview camera
   size: 128           # pixels per view

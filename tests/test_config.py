@@ -97,6 +97,12 @@ ACCEPTED = {
     ("method.name", "unknown name"),  # a label: the group's yaml (pixels, ttt) defines the method
     ("scale.name", "unknown name"),
     ("method.ttt.decoder_warmup_steps", "zero"),  # no warm-up
+    # the TTT variants default to the paper's TTT where a run saved before them lacks the key
+    ("method.ttt.loss_on_visible", "missing"),
+    ("method.ttt.trainable", "missing"),
+    ("method.ttt.last_blocks", "missing"),
+    ("method.ttt.anchor", "missing"),
+    ("method.ttt.anchor_weight", "missing"),
     ("ppo.gae_lambda", "zero"),  # TD(0)
     ("ppo.value_coeff", "zero"),
     ("ppo.value_coeff", "huge"),

@@ -23,6 +23,7 @@ from ttt_mc.models import MaskedAutoencoderViT
 from ttt_mc.training.config import resolve_device
 from ttt_mc.training.from_config import env_from_config, mae_from_config, policy_from_config
 from ttt_mc.ttt import DeploymentTTT
+from ttt_mc.ttt.variants import variant_options
 
 MODEL_KEYS = ("actor", "critic", "mae")
 
@@ -85,6 +86,7 @@ def deployment_adapter(settings: DictConfig, mae: MaskedAutoencoderViT | None, a
         lr=adapt.lr,
         autocast=autocast,
         seed=settings.seed,
+        **variant_options(adapt),
     )
 
 

@@ -343,24 +343,33 @@ class MaskedAutoencoderViT(nn.Module):
             x = block(x)
         return self.decoder_pred(self.decoder_norm(x))[:, 1:, :]
 
-    def forward_loss(self, imgs: torch.Tensor, pred: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        """Per-patch MSE (targets standardised per patch if ``norm_pix_loss``), mean over removed patches."""
+    def forward_loss(
+        self, imgs: torch.Tensor, pred: torch.Tensor, mask: torch.Tensor, loss_on_visible: bool = False
+    ) -> torch.Tensor:
+        """Per-patch MSE (targets standardised per patch if ``norm_pix_loss``), mean over removed patches (MAE), or
+        with ``loss_on_visible`` over all patches, the visible ones too."""
         target = self.patchify(imgs.float())
         if self.norm_pix_loss:
             mean = target.mean(dim=-1, keepdim=True)
             var = target.var(dim=-1, keepdim=True)
             target = (target - mean) / (var + NORM_PIX_EPS) ** 0.5
         loss = ((pred.float() - target) ** 2).mean(dim=-1)
+        if loss_on_visible:
+            return loss.mean()
         return (loss * mask).sum() / mask.sum()
 
     def forward(
-        self, imgs: torch.Tensor, mask_ratio: float = 0.75, generator: torch.Generator | None = None
+        self,
+        imgs: torch.Tensor,
+        mask_ratio: float = 0.75,
+        generator: torch.Generator | None = None,
+        loss_on_visible: bool = False,
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """(loss, pred, mask); the loss is computed in fp32 even inside an autocast region."""
         latent, mask, ids_restore = self.forward_encoder(imgs, mask_ratio, generator)
         pred = self.forward_decoder(latent, ids_restore)
         with torch.autocast(device_type=imgs.device.type, enabled=False):
-            loss = self.forward_loss(imgs, pred, mask)
+            loss = self.forward_loss(imgs, pred, mask, loss_on_visible)
         return loss, pred, mask
 
 

@@ -37,6 +37,7 @@ from ttt_mc.models.policy import (
 )
 from ttt_mc.pretrain import warmup_decoder
 from ttt_mc.ttt import TTTHook
+from ttt_mc.ttt.variants import variant_options
 
 
 def task_options(task_cfg: Mapping) -> dict:
@@ -243,8 +244,8 @@ def build_buffer(frames_per_batch: int, minibatches: int, device: torch.device) 
 def build_ttt_hook(
     mae: MaskedAutoencoderViT, buffer: TensorDictReplayBuffer, ttt: Mapping, *, steps: int, autocast: bool, seed: int
 ) -> TTTHook:
-    """The TTT hook with the method's settings (``every_k``, ``batch_size``, ``mask_ratio``, ...) and ``steps``
-    per round (``config.ttt_steps_per_round`` resolves ``epoch``)."""
+    """The TTT hook with the method's settings (``every_k``, ``batch_size``, ``mask_ratio``, ..., the variant's
+    ``trainable``, ``anchor``, ...) and ``steps`` per round (``config.ttt_steps_per_round`` resolves ``epoch``)."""
     return TTTHook(
         mae,
         buffer,
@@ -256,6 +257,7 @@ def build_ttt_hook(
         lr=ttt["lr"],
         autocast=autocast,
         seed=seed,
+        **variant_options(ttt),
     )
 
 

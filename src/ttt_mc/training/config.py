@@ -31,8 +31,10 @@ from ttt_mc.models.checkpoints import BUILTIN, CheckpointError, check_checkpoint
 from ttt_mc.models.mae import SIZES, ViTSize
 from ttt_mc.models.policy import IMAGE_FEATURES
 from ttt_mc.ttt.adaptation import OPTIMIZERS
+from ttt_mc.ttt.variants import ANCHORS, TRAINABLE, VARIANT_DEFAULTS
 
 MAX_COUNT = 10**9  # counts beyond this are typos (1e12), not settings
+MAX_ANCHOR_WEIGHT = 1e6  # method.ttt.anchor_weight beyond this is a typo
 SEED_LIMIT = 2**32  # numpy's seed range
 MEMORY_HEADROOM = 0.9  # refuse a run whose estimate exceeds this fraction of the free memory
 RENDER_WORKER_BYTES = 512 * 2**20  # one spawned render process, libraries included (benchmarks/soak.py --peak)
@@ -54,9 +56,9 @@ def setting(expected: str, accepts: Callable[[Any], bool] = lambda value: True, 
     return field(metadata={"rule": Rule(expected, accepts)}, **kwargs)
 
 
-def count(minimum: int = 1) -> Any:
+def count(minimum: int = 1, **kwargs: Any) -> Any:
     word = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
-    return setting(f"{word} (at most 1e9)", lambda value: minimum <= value <= MAX_COUNT)
+    return setting(f"{word} (at most 1e9)", lambda value: minimum <= value <= MAX_COUNT, **kwargs)
 
 
 def unit_interval(low_open: bool = True, high_open: bool = False) -> Any:
@@ -76,8 +78,8 @@ def count_or(word: str) -> Any:
     )
 
 
-def one_of(names: tuple[str, ...] | list[str]) -> Any:
-    return setting(f"one of {', '.join(names)}", lambda value: value in names)
+def one_of(names: tuple[str, ...] | list[str], **kwargs: Any) -> Any:
+    return setting(f"one of {', '.join(names)}", lambda value: value in names, **kwargs)
 
 
 @dataclass(kw_only=True)
@@ -105,6 +107,16 @@ class TTTConfig:
     lr: float = learning_rate()
     decoder_warmup_steps: int = count(minimum=0)
     decoder_warmup_frames: int = count()
+    # TTT variants (ttt_mc.ttt.variants); the defaults, the paper's TTT, fill in for runs saved before they existed
+    loss_on_visible: bool = VARIANT_DEFAULTS["loss_on_visible"]
+    trainable: str = one_of(TRAINABLE, default=VARIANT_DEFAULTS["trainable"])
+    last_blocks: int = count(default=VARIANT_DEFAULTS["last_blocks"])  # at most the encoder's depth
+    anchor: str = one_of(ANCHORS, default=VARIANT_DEFAULTS["anchor"])
+    anchor_weight: float = setting(
+        f"a number in (0, {MAX_ANCHOR_WEIGHT:g}]",
+        lambda value: 0 < value <= MAX_ANCHOR_WEIGHT,
+        default=VARIANT_DEFAULTS["anchor_weight"],
+    )
 
 
 @dataclass(kw_only=True)
@@ -375,6 +387,11 @@ def check_method_and_encoder(config: TrainConfig) -> None:
     method, scale = config.method, config.scale
     if method.ttt is not None and method.ttt.enabled and not method.pixels:
         raise ConfigError(f"method.pixels=false: method {method.name!r} adapts the encoder (method.ttt), expected true")
+    depth = SIZES[config.encoder.name].depth
+    if method.ttt is not None and method.ttt.trainable == "last_blocks" and method.ttt.last_blocks > depth:
+        raise ConfigError(
+            f"method.ttt.last_blocks={method.ttt.last_blocks}: expected at most {config.encoder.name}'s {depth} blocks"
+        )
     if not method.pixels:
         return
     patch = SIZES[config.encoder.name].patch_size

@@ -15,6 +15,7 @@ from torch import nn
 
 from ttt_mc.models.mae import MaskedAutoencoderViT, normalize_pixels
 from ttt_mc.models.precision import encoder_autocast
+from ttt_mc.ttt.variants import TTTVariant
 
 OPTIMIZERS = ("sgd", "adam", "adamw")
 
@@ -50,6 +51,10 @@ class EncoderAdaptation:
     Only the encoder is in the optimizer. The decoder and mask token are frozen while it adapts (not before:
     a decoder warm-up may still train them after this object is built). One generator, seeded by ``seed``,
     draws both the batch indices and the MAE masks, so adaptation replays exactly from its state.
+
+    ``loss_on_visible``, ``trainable``, ``last_blocks``, ``anchor`` and ``anchor_weight`` choose a TTT variant
+    (:mod:`ttt_mc.ttt.variants`); the defaults are the paper's TTT. Encoder parameters the variant does not adapt
+    are frozen while it adapts, as the decoder is.
     """
 
     def __init__(
@@ -63,6 +68,11 @@ class EncoderAdaptation:
         lr: float,
         autocast: bool = True,
         seed: int = 0,
+        loss_on_visible: bool = False,
+        trainable: str = "all",
+        last_blocks: int = 2,
+        anchor: str = "none",
+        anchor_weight: float = 1.0,
     ) -> None:
         for name, value in (("steps", steps), ("batch_size", batch_size)):
             if int(value) <= 0:
@@ -72,6 +82,14 @@ class EncoderAdaptation:
         if lr <= 0:
             raise ValueError(f"TTT lr must be positive, got {lr!r}")
         self.mae = mae
+        self.variant = TTTVariant(
+            mae.encoder,
+            loss_on_visible=loss_on_visible,
+            trainable=trainable,
+            last_blocks=last_blocks,
+            anchor=anchor,
+            anchor_weight=anchor_weight,
+        )
         self.steps, self.batch_size, self.mask_ratio = int(steps), int(batch_size), float(mask_ratio)
         self.optimizer_name, self.lr = optimizer, float(lr)
         self.autocast = autocast
@@ -80,22 +98,21 @@ class EncoderAdaptation:
         self.updates = 0
 
     def new_optimizer(self) -> torch.optim.Optimizer:
-        """A fresh optimizer (no momentum) over the trainable encoder parameters."""
-        trainable = [p for p in self.mae.encoder.parameters() if p.requires_grad]
-        return make_ttt_optimizer(self.optimizer_name, trainable, self.lr)
+        """A fresh optimizer (no momentum) over the encoder parameters the variant adapts."""
+        return make_ttt_optimizer(self.optimizer_name, self.variant.parameters(), self.lr)
 
     def reset_optimizer(self) -> None:
         self.optimizer = self.new_optimizer()
 
     def adapt(self, read_frames: Callable[[torch.Tensor], torch.Tensor], pool_size: int) -> float:
         """``steps`` gradient steps, each on ``read_frames(index)`` (uint8 (B, 3, H, W)) for a random index batch
-        into a pool of ``pool_size`` frames; returns the mean loss."""
+        into a pool of ``pool_size`` frames; returns the mean loss (with the variant's anchor term, if any)."""
         if pool_size <= 0:
             raise RuntimeError("TTT: no frames to adapt on (the pool is empty)")
         was_training = self.mae.training
         self.mae.train()
         try:
-            with frozen(self.mae.decoder_parameters()), torch.enable_grad():
+            with frozen([*self.mae.decoder_parameters(), *self.variant.fixed]), torch.enable_grad():
                 losses = [self._step(read_frames, pool_size) for _ in range(self.steps)]
         finally:
             self.mae.train(was_training)
@@ -106,7 +123,7 @@ class EncoderAdaptation:
         index = torch.randint(pool_size, (min(self.batch_size, pool_size),), generator=self.generator)
         images = normalize_pixels(read_frames(index))
         with encoder_autocast(images.device, enabled=self.autocast):
-            loss, _, _ = self.mae(images, mask_ratio=self.mask_ratio, generator=self.generator)
+            loss = self.variant.loss(self.mae, images, self.mask_ratio, self.generator)
         if not torch.isfinite(loss):
             raise FloatingPointError(f"TTT reconstruction loss is {loss.item()} at update {self.updates}")
         self.optimizer.zero_grad(set_to_none=True)
@@ -119,9 +136,11 @@ class EncoderAdaptation:
             "optimizer": self.optimizer.state_dict(),
             "updates": self.updates,
             "generator": self.generator.get_state(),
+            **self.variant.state_dict(),
         }
 
     def load_state_dict(self, state_dict: dict) -> None:
+        self.variant.load_state_dict(state_dict)
         self.optimizer.load_state_dict(state_dict["optimizer"])
         self.updates = state_dict["updates"]
         self.generator.set_state(state_dict["generator"])

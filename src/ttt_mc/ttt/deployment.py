@@ -31,7 +31,11 @@ ADAPT_MODES = ("off", "episodic", "online")
 
 
 class DeploymentTTT:
-    """Adapts ``mae.encoder`` (the object the policy's feature extractor holds) on the frames it observes."""
+    """Adapts ``mae.encoder`` (the object the policy's feature extractor holds) on the frames it observes.
+
+    The variant keywords (``loss_on_visible``, ...) are :class:`~ttt_mc.ttt.adaptation.EncoderAdaptation`'s; an
+    anchor pulls towards the trained encoder, the one :meth:`restore` returns to.
+    """
 
     def __init__(
         self,
@@ -49,6 +53,11 @@ class DeploymentTTT:
         autocast: bool = True,
         seed: int = 0,
         pixel_key: str = "pixels",
+        loss_on_visible: bool = False,
+        trainable: str = "all",
+        last_blocks: int = 2,
+        anchor: str = "none",
+        anchor_weight: float = 1.0,
     ) -> None:
         if mode not in ADAPT_MODES[1:]:
             raise ValueError(f"unknown adaptation mode {mode!r}; expected one of {ADAPT_MODES[1:]} (off: no adapter)")
@@ -64,6 +73,11 @@ class DeploymentTTT:
             lr=lr,
             autocast=autocast,
             seed=seed,
+            loss_on_visible=loss_on_visible,
+            trainable=trainable,
+            last_blocks=last_blocks,
+            anchor=anchor,
+            anchor_weight=anchor_weight,
         )
         self.mae, self.mode, self.num_envs = mae, mode, num_envs
         self.every, self.pixel_key = every, pixel_key

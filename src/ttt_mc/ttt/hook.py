@@ -24,6 +24,9 @@ class TTTHook(TrainerHookBase):
     (:class:`~ttt_mc.ttt.adaptation.EncoderAdaptation`). The encoder object is the one the rollout policy uses,
     so the update reaches the next collection directly; ``on_update`` (e.g. ``collector.update_policy_weights_``)
     covers collectors that hold a copy. ``seed`` seeds the generator of the batch indices and masks.
+    ``loss_on_visible``, ``trainable``, ``last_blocks``, ``anchor`` and ``anchor_weight`` choose a TTT variant
+    (:mod:`ttt_mc.ttt.variants`; the defaults are the paper's TTT); an anchor's reference encoder is the one the
+    hook is built with, and it travels in :meth:`state_dict`.
     """
 
     def __init__(
@@ -41,6 +44,11 @@ class TTTHook(TrainerHookBase):
         pixel_key: str = "pixels",
         autocast: bool = True,
         on_update: Callable[[], object] | None = None,
+        loss_on_visible: bool = False,
+        trainable: str = "all",
+        last_blocks: int = 2,
+        anchor: str = "none",
+        anchor_weight: float = 1.0,
     ) -> None:
         if int(every_k) <= 0:
             raise ValueError(f"TTT every_k must be a positive integer, got {every_k!r}")
@@ -53,6 +61,11 @@ class TTTHook(TrainerHookBase):
             lr=lr,
             autocast=autocast,
             seed=seed,
+            loss_on_visible=loss_on_visible,
+            trainable=trainable,
+            last_blocks=last_blocks,
+            anchor=anchor,
+            anchor_weight=anchor_weight,
         )
         self.mae = mae
         self.replay_buffer = replay_buffer
