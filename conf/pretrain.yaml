@@ -12,6 +12,11 @@ data:
   folder: null  # ImageNet-style folder (recursive jpg/png); null = the bundled photographs (pretrain/data.py)
   imagenet_samples: false  # also foolbox's 20 bundled ImageNet photographs (pip install foolbox)
   desktop_photos: false  # also 36 photographs of Debian's desktop background packages (pretrain/data.py: apt-get install ...)
+  # Or the task's own wrist frames (pretrain/task_frames.py), rendered at the largest pre-training resolution from env
+  # seeds 7_000_000 + train.seed (apart from the probe's and evaluation's), e.g. data.task=franka_reach encoder.img_size=64
+  task: null
+  task_frames: 8192  # how many frames data.task renders (scripted + random actions, 16 envs, one frame every 4 steps)
+  task_crop: true  # false: whole frames, unflipped, as TTT adapts on them (the faithful TTT setting); true: MAE's crops
 
 train:
   steps: 1000

@@ -18,12 +18,24 @@ autocast: true  # bf16 autocast for the encoder where the hardware multiplies bf
 threads: 1  # torch.set_num_threads; null = torch default
 pixel_grid: 16  # the raw-pixel reference row: each channel averaged over a pixel_grid x pixel_grid grid
 
-ttt:  # the training loop's TTTHook, called `rounds` times on the fitting frames
+# The training loop's TTTHook (every_k=1), called `rounds` times on the fitting frames. Every other key is a
+# method.ttt option of the same name (conf/method/ttt.yaml), so one command probes one TTT variant, e.g.
+#   python -m ttt_mc.probe ttt.rounds=20 ttt.steps=64 ttt.trainable=norms
+# As many TTT steps as a scale=cpu_long run takes: 400 iterations / every_k 20 = 20 rounds, each of steps=epoch =
+# 128 envs x 32 steps / batch_size 64 = 64 steps: ttt.rounds=20 ttt.steps=64 (at the scale=cpu preset, 120 / 20 = 6
+# rounds of 32 x 32 / 64 = 16 steps: ttt.rounds=6 ttt.steps=16).
+ttt:
   rounds: 20
   steps: 16
   batch_size: 64
+  mask_ratio: 0.75
+  optimizer: sgd  # sgd | adam | adamw
   lr: 1.0e-3
-  optimizer: sgd
+  loss_on_visible: false  # TTT variants (ttt_mc.ttt.variants); defaults: the paper's TTT
+  trainable: all  # all | norms | last_blocks
+  last_blocks: 2
+  anchor: none  # none | weights | features
+  anchor_weight: 1.0
 
 hydra:
   run:

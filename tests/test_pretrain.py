@@ -7,10 +7,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from hydra import compose, initialize_config_dir
 from PIL import Image
 
+from ttt_mc._paths import config_dir
+from ttt_mc.envs import make_env
 from ttt_mc.models import CheckpointError, build_mae, build_mae_with_info, save_mae_checkpoint
 from ttt_mc.pretrain import PretrainSettings, pretrain, reconstruction_grid, warmup_decoder
+from ttt_mc.pretrain.__main__ import run
 from ttt_mc.pretrain.data import (
     DESKTOP_PHOTOS,
     FOOLBOX_IMAGENET_COUNT,
@@ -24,7 +28,10 @@ from ttt_mc.pretrain.data import (
     sample_batch,
 )
 from ttt_mc.pretrain.reconstruction import masked_loss, reconstruct
+from ttt_mc.pretrain.task_frames import TASK_FRAME_SEED_OFFSET, task_frames
 from ttt_mc.pretrain.train import set_image_size
+from ttt_mc.probe import collect_probe_frames
+from ttt_mc.training.ppo import EVAL_SEED_OFFSET
 
 TINY = dict(embed_dim=32, depth=2, num_heads=2, decoder_embed_dim=16, decoder_depth=1, decoder_num_heads=2)
 IMG = 32
@@ -322,3 +329,57 @@ def test_visualize_cli_writes_builtin_reconstructions(tmp_path):
     main(["--img-size", "32", "--num-images", "3", "--heldout", "--out", str(tmp_path / "heldout.png")])
     with Image.open(tmp_path / "heldout.png") as im:
         assert im.size[1] > Image.open(out).size[1]  # three rows, not two
+
+
+def pretrain_cfg(*overrides):
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        return compose("pretrain", overrides=list(overrides))
+
+
+def test_task_frames_are_the_tasks_wrist_frames_from_seeds_apart_from_the_probes_and_evaluations():
+    assert TASK_FRAME_SEED_OFFSET not in (1, 2, EVAL_SEED_OFFSET, 1000), "probe (seed 0), training's and CLI eval"
+    frames = task_frames("franka_reach", 20, IMG, seed=0)
+    assert len(frames) == 20 and all(f.shape == (3, IMG, IMG) and f.dtype == torch.uint8 for f in frames)
+    assert all(torch.equal(a, b) for a, b in zip(frames, task_frames("franka_reach", 20, IMG), strict=True))
+    probe_env = make_env("franka_reach", num_envs=16, image_size=IMG, seed=1, episode_length=64)
+    try:
+        probe = collect_probe_frames(probe_env, 20, seed=1).pixels
+    finally:
+        probe_env.close()
+    assert not any(torch.equal(f, p) for f in frames for p in probe), "no frame of the probe's fitting set"
+    pool = load_image_pool(None, IMG, task="franka_reach", task_frames=20)
+    whole = sample_batch(pool, 8, IMG, torch.Generator().manual_seed(0), crop=False)
+    assert all(any(torch.equal(image, f) for f in frames) for image in whole), "whole frames, unflipped"
+    cropped = sample_batch(pool, 8, IMG, torch.Generator().manual_seed(0))
+    assert not all(any(torch.equal(image, f) for f in frames) for image in cropped)
+    resized = sample_batch(pool, 2, 16, torch.Generator().manual_seed(0), crop=False)
+    assert resized.shape == (2, 3, 16, 16)
+
+
+def test_task_frames_refuse_an_unknown_task_and_other_sources():
+    with pytest.raises(ValueError, match=r"data.task='franka_fly': unknown task; expected one of .*franka_reach"):
+        load_image_pool(None, IMG, task="franka_fly", task_frames=4)
+    with pytest.raises(ValueError, match=r"data.task_frames=0: expected a positive integer"):
+        load_image_pool(None, IMG, task="franka_reach", task_frames=0)
+    with pytest.raises(ValueError, match=r"data.task=franka_reach trains on that task's frames alone"):
+        load_image_pool(None, IMG, desktop_photos=True, task="franka_reach")
+    with pytest.raises(ValueError, match=r"data.task_crop=false .* expected data.task=TASK"):
+        run(pretrain_cfg("data.task_crop=false"), Path("unused"))
+
+
+def test_pretraining_on_task_frames_runs_end_to_end(tmp_path, capsys):
+    cfg = pretrain_cfg(
+        "data.task=franka_reach",
+        "data.task_frames=16",
+        "data.task_crop=false",
+        f"encoder.img_size={IMG}",
+        "train.steps=2",
+        "train.batch_size=4",
+        "train.warmup_steps=1",
+        "heldout_crops=0",
+        "threads=1",
+    )
+    run(cfg, tmp_path)
+    assert "(batch 4, 16 source images)" in capsys.readouterr().out
+    saved = torch.load(tmp_path / "checkpoint-000002.pth", weights_only=False)
+    assert saved["settings"]["crop"] is False and saved["config"]["data"]["task"] == "franka_reach"

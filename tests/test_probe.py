@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
 
 from ttt_mc._paths import config_dir
 from ttt_mc.envs import make_env
@@ -14,7 +15,7 @@ from ttt_mc.envs.camera import project_to_image
 from ttt_mc.envs.sim import load_render_state
 from ttt_mc.models import build_mae
 from ttt_mc.probe import collect_probe_frames, fit_ridge, r2_score
-from ttt_mc.probe.__main__ import run
+from ttt_mc.probe.__main__ import adapted_copy, run
 from ttt_mc.probe.features import encoder_features, pixel_features
 
 
@@ -139,3 +140,43 @@ def test_patch_grid_keeps_each_token_in_its_place_and_averages_to_the_mean_patch
     changed = encoder_features(encoder, frames, autocast=False)["patch_grid"].reshape(3, 4, 192)
     assert torch.equal(changed[[0, 2]], patches[[0, 2]])
     assert (changed[1, 0] - patches[1, 0]).abs().max() > (changed[1, 1:] - patches[1, 1:]).abs().max()
+
+
+def probe_ttt(*overrides):
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        return compose("probe", overrides=list(overrides)).ttt
+
+
+def test_the_probe_takes_every_ttt_option_of_the_method():
+    method = OmegaConf.load(config_dir() / "method" / "ttt.yaml").ttt
+    training_only = {"enabled", "every_k", "decoder_warmup_steps", "decoder_warmup_frames"}
+    assert set(method) - training_only <= set(probe_ttt())
+    ttt = probe_ttt("ttt.rounds=20", "ttt.steps=64", "ttt.trainable=norms", "ttt.anchor=features")
+    assert (ttt.rounds, ttt.steps, ttt.trainable, ttt.anchor) == (20, 64, "norms", "features")
+
+
+def test_probe_ttt_block_states_the_steps_of_a_cpu_long_run():
+    """conf/probe.yaml's comment says how many rounds and steps a scale=cpu_long run's TTT takes: check it."""
+    from ttt_mc.training.config import ttt_steps_per_round
+
+    method = OmegaConf.load(config_dir() / "method" / "ttt.yaml").ttt
+    scale = OmegaConf.load(config_dir() / "scale" / "cpu_long.yaml")
+    rounds = scale.iterations // method.every_k
+    steps = ttt_steps_per_round(method.steps, scale.num_envs * scale.horizon, method.batch_size)
+    assert f"ttt.rounds={rounds} ttt.steps={steps}" in (config_dir() / "probe.yaml").read_text()
+
+
+def test_the_probes_ttt_copy_adapts_as_the_variant_says_and_leaves_the_packaged_encoder():
+    torch.manual_seed(0)
+    mae = build_mae("vit_tiny", None, img_size=32, depth=2, embed_dim=32, num_heads=2)
+    frames = torch.randint(0, 256, (8, 3, 32, 32), dtype=torch.uint8, generator=torch.Generator().manual_seed(0))
+    before = {name: p.detach().clone() for name, p in mae.encoder.named_parameters()}
+    ttt = probe_ttt("ttt.rounds=2", "ttt.steps=1", "ttt.batch_size=4", "ttt.trainable=norms", "ttt.mask_ratio=0.5")
+    adapted = adapted_copy(mae, frames, ttt, autocast=False)
+    moved = {n for n, p in adapted.encoder.named_parameters() if not torch.equal(p.detach(), before[n])}
+    assert moved and all(".norm" in f".{n}" for n in moved), moved
+    assert all(torch.equal(p, before[n]) for n, p in mae.encoder.named_parameters()), "the original is untouched"
+    with pytest.raises(ValueError, match="unknown TTT anchor 'l2'"):
+        adapted_copy(mae, frames, probe_ttt("ttt.anchor=l2"), autocast=False)
+    with pytest.raises(ValueError, match=r"ttt.steps='epoch': expected a count of steps per round"):
+        adapted_copy(mae, frames, probe_ttt("ttt.steps=epoch"), autocast=False)

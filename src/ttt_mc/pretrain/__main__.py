@@ -19,16 +19,24 @@ EXPORT_DTYPES = {"float32": torch.float32, "float16": torch.float16, "bfloat16":
 
 def run(cfg: DictConfig, out_dir: Path) -> None:
     """Validate the inputs, then pre-train and report; callable without Hydra (tests, notebooks)."""
-    settings = PretrainSettings(**OmegaConf.to_container(cfg.train, resolve=True))
+    data = cfg.data
+    if data.task is None and not data.task_crop:
+        raise ValueError("data.task_crop=false trains on whole task frames: expected data.task=TASK with it")
+    settings = PretrainSettings(**OmegaConf.to_container(cfg.train, resolve=True), crop=bool(data.task_crop))
     if cfg.export_dtype not in EXPORT_DTYPES:
         raise ValueError(f"export_dtype must be one of {sorted(EXPORT_DTYPES)}, got {cfg.export_dtype!r}")
     if cfg.threads is not None:
         torch.set_num_threads(int(cfg.threads))
     enc = cfg.encoder
     sizes = sorted({size for size, _ in settings.resolutions or [(enc.img_size, 0)]})
-    data = cfg.data
     pool = load_image_pool(
-        data.folder, max(sizes), imagenet_samples=bool(data.imagenet_samples), desktop_photos=bool(data.desktop_photos)
+        data.folder,
+        max(sizes),
+        imagenet_samples=bool(data.imagenet_samples),
+        desktop_photos=bool(data.desktop_photos),
+        task=data.task,
+        task_frames=data.task_frames,
+        seed=settings.seed,
     )
     heldout = {size: heldout_crops(size, cfg.heldout_crops) for size in sizes} if cfg.heldout_crops else None
     mae, info = build_mae_with_info(enc.name, enc.checkpoint, img_size=enc.img_size)

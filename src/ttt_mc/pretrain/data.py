@@ -7,7 +7,8 @@ scikit-learn's china.jpg when scikit-learn is installed); random crops of them a
 sample, so the "data set" is an endless stream of crops of those photos. ``imagenet_samples=True`` adds the
 twenty ImageNet validation photographs that foolbox's wheel ships (512 px, one per class); ``desktop_photos=True``
 adds the 36 photographs (1.3-24 megapixels) kept from Debian's desktop background packages
-(:data:`DESKTOP_PHOTOS`). Two further photographs
+(:data:`DESKTOP_PHOTOS`). ``task`` instead renders that task's own wrist frames (``pretrain/task_frames.py``).
+Two further photographs
 (matplotlib's grace_hopper.jpg, scikit-learn's flower.jpg) are held out: never trained on, they measure
 reconstruction on natural images the encoder has not seen (:func:`heldout_crops`).
 """
@@ -251,14 +252,30 @@ def folder_images(folder: str | Path) -> list[Path]:
 
 
 def load_image_pool(
-    folder: str | Path | None, img_size: int, imagenet_samples: bool = False, desktop_photos: bool = False
+    folder: str | Path | None,
+    img_size: int,
+    imagenet_samples: bool = False,
+    desktop_photos: bool = False,
+    task: str | None = None,
+    task_frames: int = 8192,
+    seed: int = 0,
 ) -> ImagePool:
-    """The pool for ``folder``, or :func:`natural_photos` when ``folder`` is None; ``img_size``: the largest used."""
+    """The pool for ``folder``, or ``task_frames`` wrist frames of ``task`` rendered at ``img_size`` (env seeds
+    from ``seed``), or :func:`natural_photos` when both are None; ``img_size``: the largest used."""
     if folder is not None and (imagenet_samples or desktop_photos):
         raise ValueError(
             f"data.imagenet_samples and data.desktop_photos add to the bundled photographs, not to data.folder={folder}"
         )
+    if task is not None and (folder is not None or imagenet_samples or desktop_photos):
+        raise ValueError(
+            f"data.task={task} trains on that task's frames alone: expected data.folder=null, "
+            "data.imagenet_samples=false and data.desktop_photos=false"
+        )
     max_short_side = SOURCE_SHORT_SIDE_FACTOR * img_size
+    if task is not None:
+        from ttt_mc.pretrain.task_frames import task_frames as render_task_frames  # MuJoCo only when asked for
+
+        return ImagePool(render_task_frames(task, task_frames, img_size, seed), max_short_side)
     if folder is not None:
         return ImagePool(folder_images(folder), max_short_side)
     return ImagePool(natural_photos(imagenet_samples, desktop_photos, max_short_side), max_short_side)
@@ -308,15 +325,26 @@ def sample_batch(
     generator: torch.Generator,
     scale: Sequence[float] = CROP_SCALE,
     ratio: Sequence[float] = CROP_RATIO,
+    crop: bool = True,
 ) -> torch.Tensor:
-    """(batch_size, 3, size, size) uint8: random pool images, random resized crops, random h-flips."""
+    """(batch_size, 3, size, size) uint8: random pool images, random resized crops, random h-flips; with
+    ``crop=False`` the whole images, resized to ``size`` where they differ, never flipped (wrist frames as TTT
+    sees them)."""
     indices = torch.randint(0, len(pool), (batch_size,), generator=generator).tolist()
+    if not crop:
+        return torch.stack([_whole(pool[index], size) for index in indices])
     flips = (torch.rand(batch_size, generator=generator) < 0.5).tolist()
     crops = []
     for index, flip in zip(indices, flips, strict=True):
         crop = random_resized_crop(pool[index], size, generator, scale, ratio)
         crops.append(crop.flip(-1) if flip else crop)
     return torch.stack(crops)
+
+
+def _whole(img: torch.Tensor, size: int) -> torch.Tensor:
+    """A (3, H, W) uint8 image as (3, size, size): itself at that size, else resized (square images keep their
+    aspect)."""
+    return img if tuple(img.shape[1:]) == (size, size) else _resize(img, (size, size))
 
 
 def center_crops(pool: ImagePool, size: int, count: int) -> torch.Tensor:

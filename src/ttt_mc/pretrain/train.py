@@ -47,6 +47,7 @@ class PretrainSettings:
     mask_ratio: float = 0.75
     crop_scale: tuple[float, float] = CROP_SCALE
     crop_ratio: tuple[float, float] = CROP_RATIO
+    crop: bool = True  # False: whole images, unflipped (data.task_crop=false: wrist frames as TTT sees them)
     bf16: bool = True
     seed: int = 0
     checkpoint_every: int = 200
@@ -190,7 +191,9 @@ def pretrain(
             group["lr"] = lr_at(step, settings)
         size = settings.img_size_at(step, reference_size)
         set_image_size(mae, size, reference_grid)
-        pixels = sample_batch(pool, settings.batch_size, size, data_rng, settings.crop_scale, settings.crop_ratio)
+        pixels = sample_batch(
+            pool, settings.batch_size, size, data_rng, settings.crop_scale, settings.crop_ratio, settings.crop
+        )
         result.losses.append(train_step(mae, optimizer, pixels.to(device), settings.mask_ratio, settings.bf16))
         done = step + 1
         if done % settings.log_every == 0 or done == settings.steps:

@@ -2,7 +2,9 @@
 
 Held-out wrist frames (``probe/frames.py``) are encoded by three encoders: the packaged one
 (``encoder.checkpoint``), a randomly initialised one, and the packaged one after ``ttt.rounds`` rounds of
-the training loop's ``TTTHook`` on the fitting frames. For the cls token, the mean of the patch tokens and
+the training loop's ``TTTHook`` on the fitting frames. The other ``ttt.*`` keys are the hook's settings, named as
+``method.ttt``'s (``steps``, ``optimizer``, ``mask_ratio``, ``trainable``, ``anchor``, ...): one probe command
+measures one TTT variant. For the cls token, the mean of the patch tokens and
 all patch tokens side by side (``patch_grid``), ridge regressions (penalty chosen on a validation split of
 the fitting frames, by env) predict whether the goal is in view, its image position (u, v; fitted and
 scored on frames where it is in view) and the task part of the oracle state. Scores are R^2 on frames of
@@ -17,7 +19,7 @@ from dataclasses import dataclass
 
 import hydra
 import torch
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
@@ -83,21 +85,22 @@ def probe_scores(features: dict[str, torch.Tensor], frames: dict[str, ProbeFrame
 def adapted_copy(
     mae: MaskedAutoencoderViT, pixels: torch.Tensor, ttt: DictConfig, autocast: bool
 ) -> MaskedAutoencoderViT:
-    """A copy of ``mae`` after ``ttt.rounds`` calls of a :class:`TTTHook` (every_k=1) on ``pixels``."""
+    """A copy of ``mae`` after ``ttt.rounds`` calls of a :class:`TTTHook` (every_k=1) on ``pixels``; the other keys
+    of ``ttt`` are the hook's keyword arguments."""
+    settings = OmegaConf.to_container(ttt, resolve=True) if isinstance(ttt, DictConfig) else dict(ttt)
+    rounds = settings.pop("rounds")
+    if isinstance(rounds, bool) or not isinstance(rounds, int) or rounds < 0:
+        raise ValueError(f"ttt.rounds must be a non-negative integer, got {rounds!r}")
+    if not isinstance(settings.get("steps"), int):
+        raise ValueError(
+            f"ttt.steps={settings.get('steps')!r}: expected a count of steps per round (the probe has no training "
+            "batch for steps=epoch to pass over; a cpu_long run's rounds take 64)"
+        )
     adapted = copy.deepcopy(mae)
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(len(pixels)))
     buffer.extend(TensorDict({"pixels": pixels}, [len(pixels)]))
-    hook = TTTHook(
-        adapted,
-        buffer,
-        every_k=1,
-        steps=ttt.steps,
-        batch_size=ttt.batch_size,
-        lr=ttt.lr,
-        optimizer=ttt.optimizer,
-        autocast=autocast,
-    )
-    for _ in range(ttt.rounds):
+    hook = TTTHook(adapted, buffer, every_k=1, autocast=autocast, **settings)
+    for _ in range(rounds):
         hook()
     return adapted
 

@@ -9,11 +9,13 @@ and homes in on the goal: the goal is in view in a fair share of frames, at many
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 import torch
+from tensordict import TensorDictBase
 
 from ttt_mc.envs.camera import project_to_image
 from ttt_mc.envs.pixmc_env import PixMCEnv
@@ -39,38 +41,27 @@ class ProbeFrames:
         return ProbeFrames(*(getattr(self, f)[mask] for f in self.__dataclass_fields__))
 
 
-def collect_probe_frames(
-    env: PixMCEnv,
-    count: int,
-    scripted_prob: float = 0.5,
-    every: int = 4,
-    goal_body: str = "goal",
-    seed: int = 0,
-) -> ProbeFrames:
-    """``count`` frames from ``env``, one every ``every`` steps per env; actions scripted with ``scripted_prob``.
-
-    ``goal_body`` names the body whose position is projected (the reach tasks' goal sphere).
-    """
+def scripted_random_rollout(
+    env: PixMCEnv, scripted_prob: float = 0.5, every: int = 4, seed: int = 0
+) -> Iterator[TensorDictBase]:
+    """The observation of ``env`` every ``every`` steps of an endless rollout (the env still at that step while the
+    caller holds it); per env and step the action is the scripted controller's with probability ``scripted_prob``,
+    else uniform random (``seed`` draws which and the random actions). Bad settings are refused here, not at
+    the first frame."""
     if not 0.0 <= scripted_prob <= 1.0:
         raise ValueError(f"scripted_prob must be in [0, 1], got {scripted_prob}")
-    if count <= 0 or every <= 0:
-        raise ValueError(f"count and every must be positive, got {count} and {every}")
-    if mujoco.mj_name2id(env.model, mujoco.mjtObj.mjOBJ_BODY, goal_body) < 0:
-        raise ValueError(f"task {env.task.name!r} has no body {goal_body!r} to probe for")
-    rng = np.random.default_rng(seed)
+    if every <= 0:
+        raise ValueError(f"every must be positive, got {every}")
+    return _rollout(env, scripted_prob, every, np.random.default_rng(seed))
+
+
+def _rollout(env: PixMCEnv, scripted_prob: float, every: int, rng: np.random.Generator) -> Iterator[TensorDictBase]:
     controller = ScriptedController(env)
-    task_dims = slice(2 * env.robot.num_dofs, None)
-    parts: dict[str, list] = {"pixels": [], "uv": [], "in_view": [], "task_state": [], "env_index": []}
     td = env.reset()
     step = 0
-    while sum(len(p) for p in parts["pixels"]) < count:
+    while True:
         if step % every == 0:
-            uv, in_view = project_to_image(env.sim, env.robot.camera, env.sim.body_pos(goal_body))
-            parts["pixels"].append(td["pixels"].clone())
-            parts["uv"].append(torch.as_tensor(uv, dtype=torch.float32))
-            parts["in_view"].append(torch.as_tensor(in_view, dtype=torch.float32).unsqueeze(1))
-            parts["task_state"].append(td["state"][:, task_dims].clone())
-            parts["env_index"].append(torch.arange(env.num_envs))
+            yield td
         controller(td)
         random_envs = torch.as_tensor(rng.random(env.num_envs) >= scripted_prob)
         noise = torch.as_tensor(rng.uniform(-1.0, 1.0, td["action"].shape), dtype=td["action"].dtype)
@@ -80,4 +71,35 @@ def collect_probe_frames(
         if done.any():
             controller.reset(np.flatnonzero(done).tolist())
         step += 1
+
+
+def collect_probe_frames(
+    env: PixMCEnv,
+    count: int,
+    scripted_prob: float = 0.5,
+    every: int = 4,
+    goal_body: str = "goal",
+    seed: int = 0,
+) -> ProbeFrames:
+    """``count`` frames from ``env``, one every ``every`` steps per env; actions scripted with ``scripted_prob``
+    (:func:`scripted_random_rollout`).
+
+    ``goal_body`` names the body whose position is projected (the reach tasks' goal sphere).
+    """
+    rollout = scripted_random_rollout(env, scripted_prob, every, seed)
+    if count <= 0:
+        raise ValueError(f"count must be positive, got {count}")
+    if mujoco.mj_name2id(env.model, mujoco.mjtObj.mjOBJ_BODY, goal_body) < 0:
+        raise ValueError(f"task {env.task.name!r} has no body {goal_body!r} to probe for")
+    task_dims = slice(2 * env.robot.num_dofs, None)
+    parts: dict[str, list] = {"pixels": [], "uv": [], "in_view": [], "task_state": [], "env_index": []}
+    for td in rollout:
+        uv, in_view = project_to_image(env.sim, env.robot.camera, env.sim.body_pos(goal_body))
+        parts["pixels"].append(td["pixels"].clone())
+        parts["uv"].append(torch.as_tensor(uv, dtype=torch.float32))
+        parts["in_view"].append(torch.as_tensor(in_view, dtype=torch.float32).unsqueeze(1))
+        parts["task_state"].append(td["state"][:, task_dims].clone())
+        parts["env_index"].append(torch.arange(env.num_envs))
+        if sum(len(p) for p in parts["pixels"]) >= count:
+            break
     return ProbeFrames(*(torch.cat(parts[k])[:count] for k in ("pixels", "in_view", "uv", "task_state", "env_index")))
