@@ -252,3 +252,32 @@ def test_the_config_takes_the_variants_and_refuses_more_blocks_than_the_encoder_
     for name in VARIANT_DEFAULTS:
         del saved_before_the_variants["method"]["ttt"][name]
     assert validate_config(saved_before_the_variants).method.ttt.trainable == "all"
+
+
+def test_deployment_adapts_as_the_variant_says_and_anchors_to_the_trained_encoder():
+    mae = tiny_mae()
+    trained = encoder_weights(mae)
+    adapter = DeploymentTTT(
+        mae, "online", 2, every=1, window=8, steps=2, batch_size=4, mask_ratio=0.5, optimizer="sgd", lr=1e-2,
+        autocast=False, trainable="last_blocks", last_blocks=1, anchor="weights",
+    )  # fmt: skip
+    for _ in range(2):
+        adapter.observe(TensorDict({"pixels": pixels(2)}, [2]))
+    assert len(adapter.losses) == 2
+    assert moved_names(trained, mae) == {name for name in trained if name.startswith(("blocks.2.", "norm."))}
+    reference = dict(adapter.adaptation.variant.reference.named_parameters())
+    assert all(torch.equal(reference[name], value) for name, value in trained.items())
+
+
+def test_the_training_loop_builds_its_hook_with_the_methods_variant():
+    from ttt_mc.training.builders import build_ttt_hook
+
+    method = OmegaConf.load(config_dir() / "method" / "ttt.yaml").ttt
+    method.trainable, method.anchor, method.anchor_weight = "norms", "features", 3.0
+    hook = build_ttt_hook(tiny_mae(), pixel_buffer(), method, steps=1, autocast=False, seed=0)
+    variant = hook.adaptation.variant
+    assert (variant.anchor, variant.anchor_weight, variant.reference is not None) == ("features", 3.0, True)
+    assert {name for name, _ in variant.adapted} == {n for n, _ in tiny_mae().encoder.named_parameters() if "norm" in n}
+    saved_before_the_variants = OmegaConf.masked_copy(method, [k for k in method if k not in VARIANT_DEFAULTS])
+    plain = build_ttt_hook(tiny_mae(), pixel_buffer(), saved_before_the_variants, steps=1, autocast=False, seed=0)
+    assert plain.adaptation.variant.reference is None and len(plain.adaptation.variant.fixed) == 0
