@@ -183,3 +183,29 @@ def test_a_checkpoint_without_the_run_state_is_refused_by_name(tmp_path):
     run.save_checkpoint(old)
     with pytest.raises(ValueError, match=r"lacks \['rng', 'env', 'carried_observation'\]"):
         train(tiny_cfg("oracle", "scale.iterations=3", "eval.every=0", f"resume={tmp_path}"), tmp_path)
+
+
+class StopHere(Exception):
+    """Raised right after a checkpoint is written: the run ends there, as a crash would."""
+
+
+def test_a_ttt_variant_with_an_anchor_resumes_exactly(tmp_path, monkeypatch):
+    """The anchored variant (issue 22) carries its pre-TTT reference encoder in the checkpoint: the run stopped after
+    its first checkpoint and resumed writes the curve of the run left alone, TTT loss (anchor term included)
+    too."""
+    anchored = ["method.ttt.anchor=features", "method.ttt.anchor_weight=5.0", "method.ttt.trainable=last_blocks"]
+    train(tiny_cfg("ttt", *anchored), tmp_path / "alone")
+    real_save = RunDir.save_checkpoint
+
+    def stops_after_the_first(self, state):
+        real_save(self, state)
+        raise StopHere
+
+    with monkeypatch.context() as patch:
+        patch.setattr(RunDir, "save_checkpoint", stops_after_the_first)
+        with pytest.raises(StopHere):
+            train(tiny_cfg("ttt", *anchored), tmp_path / "stopped")
+    assert RunDir(tmp_path / "stopped").load_checkpoint()["iteration"] == 2
+    train(tiny_cfg("ttt", *anchored, f"resume={tmp_path / 'stopped'}"), tmp_path / "stopped")
+    alone = curve(tmp_path / "alone")
+    assert curve(tmp_path / "stopped") == alone and alone[-1]["ttt_loss"] != ""
