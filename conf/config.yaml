@@ -9,7 +9,7 @@ defaults:
 
 seed: 0
 device: auto          # auto | cpu | cuda | cuda:N
-resume: null          # a run folder to continue (it holds config.yaml and checkpoint.pt)
+resume: null          # a run folder to continue (it holds config.yaml and checkpoint.pt); only speed settings and scale.iterations may change
 progress: true        # tqdm progress bar
 autocast: true        # bf16 autocast for the encoder where the hardware multiplies bf16 fast
 
@@ -47,4 +47,5 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        exclude_keys: [experiment, resume, progress, device, scale.threads, scale.num_workers]
+        # the settings a resume may change (ttt_mc.training.run_dir.MAY_DIFFER_ON_RESUME) do not name a run folder
+        exclude_keys: [experiment, resume, progress, device, scale.threads, scale.num_workers, scale.physics_threads, scale.iterations]

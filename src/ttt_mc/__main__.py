@@ -1,7 +1,8 @@
 """``python -m ttt_mc task=franka_reach method=ttt``: train one method on one PixMC task (Hydra CLI).
 
-``resume=RUN_FOLDER`` continues a run with the configuration saved in that folder; dotted overrides given
-with it (``scale.iterations=300``) are applied on top, group choices (``task=...``) must match the saved run.
+``resume=RUN_FOLDER`` continues a run with the configuration saved in that folder; overrides given with it
+are applied on top and may change only speed settings and ``scale.iterations`` (``scale.iterations=300``;
+:data:`ttt_mc.training.run_dir.MAY_DIFFER_ON_RESUME`); group choices (``task=...``) must match the saved run.
 
 The command line is composed and validated before Hydra creates the run folder, so bad input (an unknown
 name, a value of the wrong type or range, a missing or foreign checkpoint, a run that cannot fit in memory)
@@ -41,21 +42,21 @@ def resumed_config(cfg: DictConfig, overrides: list[str]) -> DictConfig:
     A setting added to ttt_mc after the run was saved (outside the task, method and encoder groups, which the
     run's own choice decides) takes its default from ``cfg``, the behaviour the run had, so older run folders
     stay resumable."""
-    from ttt_mc.training.config import saved_run_config
+    from ttt_mc.training.run_dir import RunDir
 
-    saved = saved_run_config(cfg.resume)
+    saved = RunDir(cfg.resume).resumable_config()
     dotted = []
     for override in overrides:
         key, _, value = override.lstrip("+~").partition("=")
         if key == "resume":
             continue
-        if "." not in key:
-            if key in saved and isinstance(saved[key], DictConfig) and saved[key].get("name") != value:
+        if isinstance(saved.get(key), DictConfig):  # a group choice (task=...): the run's own stays
+            if saved[key].get("name") != value:
                 raise ConfigError(
                     f"{key}={value}: expected {saved[key].name}, the {key} of the run in resume={cfg.resume!r}"
                 )
             continue
-        dotted.append(f"{key}={value}")
+        dotted.append(f"{key}={value}")  # checked against the run by ttt_mc.training.run_dir.check_resume
     defaults = OmegaConf.masked_copy(cfg, [key for key in cfg if key not in RUN_GROUPS])
     merged = OmegaConf.merge(defaults, saved, OmegaConf.from_dotlist(dotted))
     merged.resume = cfg.resume

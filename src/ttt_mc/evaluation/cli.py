@@ -17,6 +17,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from ttt_mc._paths import config_dir
+from ttt_mc.training.run_dir import CONFIG_FILE, RunDir
 
 POLICIES = ("trained", "scripted")
 USAGE = __doc__
@@ -81,18 +82,19 @@ def run_folder(settings: DictConfig) -> Path | None:
         folder = Path(settings.checkpoint).parent
     else:
         return None
-    if not (folder / "config.yaml").is_file():
-        raise EvaluationError(f"{folder} is not a ttt_mc run folder (no config.yaml)")
+    if not RunDir(folder).config.is_file():
+        raise EvaluationError(f"{folder} is not a ttt_mc run folder (no {CONFIG_FILE})")
     return folder
 
 
 def run_config(settings: DictConfig, folder: Path | None) -> DictConfig:
     """The run's saved config, or (scripted controller without a run) the default config on ``task=``."""
     if folder is not None:
-        cfg = OmegaConf.load(folder / "config.yaml")
+        run = RunDir(folder)
+        cfg = run.load_config()
         missing = [key for key in ("task", "method", "scale", "encoder") if key not in cfg]
         if missing:
-            raise EvaluationError(f"{folder / 'config.yaml'} is not a ttt_mc training config (no {missing})")
+            raise EvaluationError(f"{run.config} is not a ttt_mc training config (no {missing})")
         return cfg
     if settings.task is None:
         raise EvaluationError("policy=scripted without a run needs task=NAME")
@@ -131,7 +133,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise EvaluationError(f"no checkpoint at {checkpoint}")
         cfg = run_config(settings, folder)
         set_scene_options(cfg, scene)
-        out = Path(settings.out) if settings.out is not None else (folder or Path("runs") / "scripted") / "eval"
+        out = Path(settings.out) if settings.out is not None else RunDir(folder or Path("runs") / "scripted").eval_dir
         from ttt_mc.evaluation.evaluate import evaluate
 
         summary = evaluate(cfg, settings, out, output_name(settings, scene), checkpoint, shift=scene)
@@ -151,4 +153,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 def checkpoint_path(settings: DictConfig, folder: Path | None) -> Path | None:
     if settings.policy == "scripted":
         return None
-    return Path(settings.checkpoint) if settings.checkpoint is not None else folder / "checkpoint.pt"
+    return Path(settings.checkpoint) if settings.checkpoint is not None else RunDir(folder).checkpoint

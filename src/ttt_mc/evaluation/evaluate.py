@@ -22,6 +22,7 @@ from ttt_mc.evaluation.recording import EpisodeRecorder
 from ttt_mc.models import MaskedAutoencoderViT
 from ttt_mc.training.config import resolve_device
 from ttt_mc.training.from_config import env_from_config, mae_from_config, policy_from_config
+from ttt_mc.training.run_dir import read_checkpoint
 from ttt_mc.ttt import DeploymentTTT
 
 MODEL_KEYS = ("actor", "critic", "mae")
@@ -30,12 +31,7 @@ MODEL_KEYS = ("actor", "critic", "mae")
 def model_state(checkpoint: Path) -> dict:
     """The model parts of a training checkpoint: ``actor``, ``critic`` and ``mae`` state dicts (``mae`` None
     for the oracle)."""
-    if not checkpoint.is_file():
-        raise FileNotFoundError(f"no checkpoint at {checkpoint}")
-    try:
-        state = torch.load(checkpoint, map_location="cpu", weights_only=False)
-    except Exception as error:  # torn or foreign file: say which and why
-        raise ValueError(f"{checkpoint} is not a readable checkpoint ({error})") from error
+    state = read_checkpoint(checkpoint)
     missing = [key for key in MODEL_KEYS if not isinstance(state, dict) or key not in state]
     if missing:
         raise ValueError(f"{checkpoint} lacks {missing}: expected a ttt_mc training checkpoint")

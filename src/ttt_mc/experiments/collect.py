@@ -28,6 +28,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from ttt_mc._io import atomic_write_bytes
+from ttt_mc.training.run_dir import CONFIG_FILE, EVAL_DIR, METRICS_FILE, RunDir
 
 TIDY_FILE = "results.csv"
 # column -> where a run's config keeps it (the first key present wins: scene options may live in task.env).
@@ -76,14 +77,12 @@ def find_runs(sweep: str | Path) -> list[Path]:
     sweep = Path(sweep)
     if not sweep.is_dir():
         raise FileNotFoundError(f"sweep folder {sweep} does not exist")
-    candidates = [sweep, *(path.parent for path in sweep.rglob("metrics.csv"))]
+    candidates = [sweep, *(path.parent for path in sweep.rglob(METRICS_FILE))]
     return sorted(
         {
             path
             for path in candidates
-            if (path / "config.yaml").is_file()
-            and (path / "metrics.csv").is_file()
-            and not {"eval", ".hydra"} & set(path.relative_to(sweep).parts)
+            if RunDir(path).is_trained_run() and not {EVAL_DIR, ".hydra"} & set(path.relative_to(sweep).parts)
         }
     )
 
@@ -107,7 +106,7 @@ def _first(node: object, keys: tuple[str, ...]) -> object:
 
 def run_fields(run_dir: Path) -> dict[str, object]:
     """:data:`RUN_FIELDS` of one run, from its saved config."""
-    cfg = OmegaConf.to_container(OmegaConf.load(run_dir / "config.yaml"), resolve=False)
+    cfg = OmegaConf.to_container(RunDir(run_dir).load_config(), resolve=False)
     fields = {column: _first(cfg, keys) for column, keys in RUN_FIELDS.items()}
     if _select(cfg, "method.ttt") is None:  # no test-time training: its settings do not apply
         fields.update(ttt_lr=None, ttt_every_k=None, ttt_optimizer=None)
@@ -182,7 +181,7 @@ def _eval_files(root: Path) -> list[tuple[Path, dict]]:
     """(file, summary) for every evaluation below ``root``: summaries first, then episode CSVs without one."""
     found = []
     for path in sorted(root.rglob("*")):
-        if path.suffix in (".json", ".yaml", ".csv") and path.name != "config.yaml":
+        if path.suffix in (".json", ".yaml", ".csv") and path.name != CONFIG_FILE:
             found += [(path, summary) for summary in read_summaries(path)]
     summarised = {path.with_suffix("") for path, _ in found}
     for path in sorted(root.rglob("*.csv")):
@@ -193,14 +192,14 @@ def _eval_files(root: Path) -> list[tuple[Path, dict]]:
 
 def evaluations(run_dir: Path) -> list[dict[str, object]]:
     """One record per evaluation under ``run_dir/eval`` (see the module docstring for what is read)."""
-    root = run_dir / "eval"
+    root = RunDir(run_dir).eval_dir
     if not root.is_dir():
         return []
     aliases = {key for keys in EVAL_FIELDS.values() for key in keys}
     identity = {"run", "kind", *RUN_FIELDS}
     records = []
     for path, summary in _eval_files(root):
-        beside = path.parent / "config.yaml"
+        beside = path.parent / CONFIG_FILE
         config = OmegaConf.to_container(OmegaConf.load(beside), resolve=False) if beside.is_file() else {}
         conditions = _path_conditions(path.relative_to(root))
         record: dict[str, object] = {"eval": str(path.relative_to(root).with_suffix(""))}
@@ -224,10 +223,15 @@ def tidy_rows(sweep: str | Path) -> Iterator[dict[str, object]]:
     sweep = Path(sweep)
     for run_dir in find_runs(sweep):
         identity = {"run": str(run_dir.relative_to(sweep)) or ".", **run_fields(run_dir)}
-        for row in read_csv(run_dir / "metrics.csv"):
+        for row in read_csv(RunDir(run_dir).metrics):
             yield {**identity, "kind": "train", **{key: _number(value) for key, value in row.items()}}
         for record in evaluations(run_dir):
             yield {**identity, "kind": "eval", **record}
+
+
+def no_runs_found(sweep: str | Path) -> FileNotFoundError:
+    """The error of a sweep folder that holds no run folder (collect and the report raise it)."""
+    return FileNotFoundError(f"no run folders ({CONFIG_FILE} + {METRICS_FILE}) below {sweep}")
 
 
 def _cell(value: object) -> object:
@@ -240,7 +244,7 @@ def collect(sweep: str | Path, out: str | Path | None = None) -> Path:
     """Write the tidy CSV of ``sweep`` (default ``SWEEP/results.csv``) and return its path."""
     rows = list(tidy_rows(sweep))
     if not rows:
-        raise FileNotFoundError(f"no run folders (config.yaml + metrics.csv) below {sweep}")
+        raise no_runs_found(sweep)
     columns = list(dict.fromkeys(key for row in rows for key in row))
     text = io.StringIO()
     writer = csv.DictWriter(text, fieldnames=columns)

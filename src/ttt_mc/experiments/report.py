@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ttt_mc._io import atomic_write_bytes
-from ttt_mc.experiments.collect import tidy_rows
+from ttt_mc.experiments.collect import no_runs_found, tidy_rows
 from ttt_mc.experiments.stats import iqm, stratified_bootstrap_ci
 
 METHOD_ORDER = ("oracle", "mvp", "ttt")
@@ -579,5 +579,5 @@ def write_report(sweep: str | Path, out: str | Path = "docs/results.md", reps: i
     """Write the markdown report of ``sweep`` to ``out`` (figures under ``OUT_DIR/images/OUT_STEM/``)."""
     report = Report(Path(sweep), Path(out), reps, seed)
     if not report.runs:
-        raise FileNotFoundError(f"no run folders (config.yaml + metrics.csv) below {sweep}")
+        raise no_runs_found(sweep)
     return report.write()

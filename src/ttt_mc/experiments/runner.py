@@ -15,10 +15,6 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-# Settings that change how fast a run goes, not what it computes: a grid may be continued with other values
-# (on another machine), so they neither name run folders (conf/config.yaml's exclude_keys) nor block a resume.
-# scale.iterations may grow: continuing a finished grid with more iterations extends its runs.
-MAY_DIFFER_ON_RESUME = ("resume", "progress", "device", "scale.threads", "scale.num_workers", "scale.iterations")
 MAX_NAME_LENGTH = 200  # file systems allow 255 bytes per folder name
 
 
@@ -70,56 +66,23 @@ def register_resolvers() -> None:
 register_resolvers()
 
 
-def checkpoint_iteration(run_dir: str | Path) -> int | None:
-    """The iteration a run folder's checkpoint has reached, or ``None`` when it has no checkpoint."""
-    from ttt_mc.training.run_dir import RunDir
-
-    run = RunDir(run_dir)
-    if not run.checkpoint.is_file():
-        return None
-    return int(run.load_checkpoint()["iteration"])
-
-
-def _flat(cfg: DictConfig) -> dict[str, object]:
-    """Dotted key -> resolved value, for comparing two configs leaf by leaf."""
-    flat: dict[str, object] = {}
-
-    def walk(node: object, prefix: str) -> None:
-        if isinstance(node, dict) and node:
-            for key, value in node.items():
-                walk(value, f"{prefix}.{key}" if prefix else str(key))
-        else:
-            flat[prefix] = node
-
-    walk(OmegaConf.to_container(cfg, resolve=True), "")
-    return flat
-
-
-def config_differences(saved: DictConfig, cfg: DictConfig) -> list[str]:
-    """``key: saved -> now`` for every setting that differs, except those in ``MAY_DIFFER_ON_RESUME``."""
-    old, new = _flat(saved), _flat(cfg)
-    missing = object()
-    return [
-        f"{key}: {old.get(key, '(absent)')} -> {new.get(key, '(absent)')}"
-        for key in sorted(old.keys() | new.keys())
-        if key not in MAY_DIFFER_ON_RESUME and old.get(key, missing) != new.get(key, missing)
-    ]
-
-
 def skip_or_resume(cfg: DictConfig, run_dir: str | Path) -> DictConfig | None:
     """The config a sweep job should train with, or ``None`` when its folder already holds the finished run.
 
     A checkpoint short of the last iteration resumes (``cfg.resume`` set to the folder); a folder without a
     checkpoint (never started, or cut off before its first checkpoint) trains from the start. A folder that
-    was trained with other settings is refused rather than mixed: name the sweep differently or delete it.
+    was trained with other settings is refused rather than mixed (the settings a resume may change are
+    :data:`~ttt_mc.training.run_dir.MAY_DIFFER_ON_RESUME`, as for ``resume=``): name the sweep differently or
+    delete it.
     """
     from ttt_mc.training.config import total_iterations
-    from ttt_mc.training.run_dir import RunDir
+    from ttt_mc.training.run_dir import RunDir, resume_differences
 
-    reached = checkpoint_iteration(run_dir)
+    run = RunDir(run_dir)
+    reached = run.iteration()
     if reached is None:
         return cfg
-    differences = config_differences(RunDir(run_dir).load_config(), cfg)
+    differences = [f"{key}: {old} -> {new}" for key, old, new in resume_differences(run.load_config(), cfg)]
     if differences:
         raise ValueError(
             f"cannot continue {run_dir}: it was trained with other settings ({'; '.join(differences)}); "

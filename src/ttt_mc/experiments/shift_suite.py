@@ -16,12 +16,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from omegaconf import OmegaConf
-
 from ttt_mc.evaluation.cli import EvaluationError, output_name, parse_arguments
 from ttt_mc.evaluation.cli import main as evaluate_main
 from ttt_mc.experiments.collect import find_runs
-from ttt_mc.experiments.runner import checkpoint_iteration
+from ttt_mc.training.run_dir import RunDir
 
 BREADTHS = ("all", "first")
 SUITE_KEYS = ("shifts", "adapt")  # the suite's own arguments; every other key=value goes to each evaluation
@@ -41,7 +39,7 @@ class SuiteJob:
 
     def summary_path(self, settings: Sequence[str]) -> Path:
         parsed, scene = parse_arguments(self.arguments(settings))
-        return self.run / "eval" / f"{output_name(parsed, scene)}.json"
+        return RunDir(self.run).eval_dir / f"{output_name(parsed, scene)}.json"
 
 
 def finished_runs(sweep: Path) -> list[Path]:
@@ -51,8 +49,8 @@ def finished_runs(sweep: Path) -> list[Path]:
 
     runs = []
     for run in find_runs(sweep):
-        cfg = OmegaConf.load(run / "config.yaml")
-        reached = checkpoint_iteration(run)
+        cfg = RunDir(run).load_config()
+        reached = RunDir(run).iteration()
         if reached is not None and reached >= total_iterations(cfg):
             runs.append((cfg.seed, str(run), run))
     return [run for _, _, run in sorted(runs)]
@@ -67,7 +65,7 @@ def suite_jobs(sweep: Path, breadth: str, adapt_modes: Sequence[str]) -> list[Su
         raise EvaluationError(f"shifts={breadth!r}; expected one of {BREADTHS}")
     jobs = []
     for run in finished_runs(sweep):
-        cfg = OmegaConf.load(run / "config.yaml")
+        cfg = RunDir(run).load_config()
         modes = adapt_modes if cfg.method.pixels else ["off"]
         for shift in one_at_a_time(task_shifts(TASKS[cfg.task.name]), first_only=breadth == "first"):
             jobs += [SuiteJob(run, shift, mode) for mode in modes]

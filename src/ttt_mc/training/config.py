@@ -18,7 +18,6 @@ import typing
 import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import torch
@@ -30,6 +29,7 @@ from ttt_mc.errors import ConfigError
 from ttt_mc.models.checkpoints import BUILTIN, CheckpointError, check_checkpoint
 from ttt_mc.models.mae import SIZES, ViTSize
 from ttt_mc.models.policy import IMAGE_FEATURES
+from ttt_mc.training.run_dir import check_resume
 from ttt_mc.ttt.adaptation import OPTIMIZERS
 
 MAX_COUNT = 10**9  # counts beyond this are typos (1e12), not settings
@@ -425,68 +425,6 @@ def resolve_device(name: str) -> torch.device:
         if device.index is not None and device.index >= torch.cuda.device_count():
             raise ConfigError(f"device={name!r}: expected an index below {torch.cuda.device_count()}")
     return device
-
-
-# Values a checkpoint depends on: a resumed run must keep them (other settings may change on resume).
-RESUME_FIXED = (
-    "task.name",
-    "task.env",
-    "task.reward_scales",
-    "method.name",
-    "method.pixels",
-    "encoder.name",
-    "scale.num_envs",
-    "scale.image_size",
-    "ppo.embed_dim",
-    "ppo.shared_embedding",
-    "ppo.image_feature",
-    "ppo.hidden_sizes",
-)
-
-
-def saved_run_config(resume: str) -> DictConfig:
-    """The config saved in the run folder ``resume``, once the folder holds a readable training checkpoint."""
-    from ttt_mc.training.run_dir import CHECKPOINT_FILE, CONFIG_FILE
-
-    folder = Path(resume)
-    if not folder.is_dir():
-        found = "found a file" if folder.exists() else "found nothing"
-        raise ConfigError(f"resume={resume!r}: expected a run folder holding {CONFIG_FILE} and a checkpoint, {found}")
-    if not (folder / CONFIG_FILE).is_file():
-        raise ConfigError(f"resume={resume!r}: expected a ttt_mc run folder, it holds no {CONFIG_FILE}")
-    checkpoint = folder / CHECKPOINT_FILE
-    if not checkpoint.is_file():
-        raise ConfigError(
-            f"resume={resume!r}: expected a {CHECKPOINT_FILE} in it (the run stopped before its first one; start anew)"
-        )
-    try:
-        state = torch.load(checkpoint, map_location="cpu", weights_only=False, mmap=True)
-    except Exception as error:  # a torn or foreign file can fail anywhere in the unpickler
-        reason = (str(error).splitlines() or [""])[0]
-        raise ConfigError(
-            f"resume={resume!r}: expected a readable checkpoint, {checkpoint} is not ({reason})"
-        ) from None
-    if not isinstance(state, dict) or "iteration" not in state:
-        raise ConfigError(f"resume={resume!r}: expected a ttt_mc training checkpoint, {checkpoint} is not one")
-    try:
-        return OmegaConf.load(folder / CONFIG_FILE)
-    except Exception as error:  # YAML errors span several lines
-        reason = (str(error).splitlines() or [""])[0]
-        raise ConfigError(f"resume={resume!r}: expected a readable {CONFIG_FILE} ({reason})") from None
-
-
-def check_resume(cfg: DictConfig | Mapping, resume: str) -> None:
-    """``resume`` is a run folder whose checkpoint this config can continue (same task, method, shapes)."""
-    saved = saved_run_config(resume)
-    ours = OmegaConf.create(plain_config(cfg))
-    absent = object()
-    for key in RESUME_FIXED:
-        theirs, mine = OmegaConf.select(saved, key, default=absent), OmegaConf.select(ours, key)
-        if theirs is absent:  # a setting newer than the run: resumed with its default (the run's behaviour)
-            continue
-        theirs, mine = (OmegaConf.to_container(v) if OmegaConf.is_config(v) else v for v in (theirs, mine))
-        if theirs != mine:
-            raise ConfigError(f"{key}={mine!r}: expected {theirs!r}, the value of the run in resume={resume!r}")
 
 
 # ---- memory: refuse a run that cannot fit before it starts ----
