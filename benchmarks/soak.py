@@ -26,7 +26,7 @@ import time
 
 from hydra import compose, initialize_config_dir
 
-from ttt_mc._paths import config_dir
+from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
 
 SOAK = {
     "oracle": [
@@ -67,7 +67,7 @@ def total_resident_bytes() -> int:
 
 
 def config(overrides: list[str]):
-    with initialize_config_dir(str(config_dir()), version_base=None):
+    with initialize_config_dir(str(config_dir()), version_base=HYDRA_VERSION_BASE):
         return compose("config", overrides=[*overrides, "progress=false", "scale.threads=1", "seed=0"])
 
 

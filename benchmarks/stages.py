@@ -32,7 +32,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer  # noqa: E402
 from torchrl.objectives import ClipPPOLoss  # noqa: E402
 from torchrl.objectives.value import GAE  # noqa: E402
 
-from ttt_mc._paths import config_dir  # noqa: E402
+from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir  # noqa: E402
 from ttt_mc.envs.pixmc_env import PixMCEnv  # noqa: E402
 from ttt_mc.envs.render import LocalRenderer, RenderPool  # noqa: E402
 from ttt_mc.envs.sim import BatchSim  # noqa: E402
@@ -64,7 +64,7 @@ TIMED = (
 
 
 def compose_config(overrides: list[str]) -> DictConfig:
-    with initialize_config_dir(str(config_dir()), version_base=None):
+    with initialize_config_dir(str(config_dir()), version_base=HYDRA_VERSION_BASE):
         return compose("config", overrides=["progress=false", *overrides])
 
 

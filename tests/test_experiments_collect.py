@@ -121,7 +121,7 @@ def test_collect_writes_one_row_per_iteration_and_per_evaluation(sweep):
 
 def test_cli_writes_where_asked(sweep, tmp_path, capsys):
     out = tmp_path / "tidy.csv"
-    collect_main([str(sweep), "--out", str(out)])
+    collect_main([f"sweep={sweep}", f"out={out}"])
     assert str(out) in capsys.readouterr().out
     assert len(read(out)) == 8
 
@@ -129,3 +129,20 @@ def test_cli_writes_where_asked(sweep, tmp_path, capsys):
 def test_an_empty_folder_says_so(tmp_path):
     with pytest.raises(FileNotFoundError, match="no run folders"):
         collect(tmp_path)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        ([], "sweep is missing: expected sweep="),
+        (["sweep=."], "no run folders (config.yaml + metrics.csv) below ."),
+        (["sweep=.", "colour=red"], "colour: unknown setting; expected one of sweep, out"),
+    ],
+)
+def test_cli_bad_input_is_one_line_with_status_2(tmp_path, monkeypatch, capsys, args, message):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as stopped:
+        collect_main(args)
+    err = capsys.readouterr().err
+    assert stopped.value.code == 2 and err.startswith("error: ") and err.count("\n") == 1
+    assert message in err and list(tmp_path.iterdir()) == []

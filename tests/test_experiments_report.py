@@ -77,7 +77,7 @@ def test_report_adds_the_last_deterministic_evaluation_when_runs_have_one(tmp_pa
 
 def test_report_draws_the_lr_ablation_and_the_distractor_bars(tmp_path):
     sweep = grid(tmp_path / "sweep", ttt_lrs=(5e-4, 1e-3, 5e-3), evaluate=True)
-    report_main([str(sweep), "--out", str(tmp_path / "results.md"), "--reps", "4000"])
+    report_main([f"sweep={sweep}", f"out={tmp_path / 'results.md'}", "reps=4000"])
     text = (tmp_path / "results.md").read_text()
     images = tmp_path / "images" / "results"
     assert {"fig3_success_vs_steps.png", "fig4_distractors.png", "ttt_lr_ablation.png"} <= {

@@ -4,30 +4,27 @@
 are applied on top and may change only speed settings and ``scale.iterations`` (``scale.iterations=300``;
 :data:`ttt_mc.training.run_dir.MAY_DIFFER_ON_RESUME`); group choices (``task=...``) must match the saved run.
 
-The command line is composed and validated before Hydra creates the run folder, so bad input (an unknown
-name, a value of the wrong type or range, a missing or foreign checkpoint, a run that cannot fit in memory)
-leaves nothing behind; it is reported as one ``error:`` line on stderr with exit status 2
+The command line is composed and validated before Hydra creates the run folder (:mod:`ttt_mc._cli`), so bad
+input (an unknown name, a value of the wrong type or range, a missing or foreign checkpoint, a run that cannot
+fit in memory) leaves nothing behind; it is reported as one ``error:`` line on stderr with exit status 2
 (``HYDRA_FULL_ERROR=1`` shows the traceback instead).
 """
 
 from __future__ import annotations
 
-import os
 import sys
 
 import hydra
-from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
-from hydra.errors import HydraException, MissingConfigException
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
+from ttt_mc._cli import compose_config, job_overrides, report_user_error, run_command
 from ttt_mc._openmp import bound_openmp_spin
-from ttt_mc._paths import config_dir
+from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
 from ttt_mc.errors import ConfigError, UserError
 from ttt_mc.experiments.runner import prepare_sweep_run  # also registers the sweep resolvers
 
-USER_ERROR_STATUS = 2
 RUN_GROUPS = ("task", "method", "encoder")  # a resumed run keeps its saved choice of these, whole
 
 
@@ -63,46 +60,20 @@ def resumed_config(cfg: DictConfig, overrides: list[str]) -> DictConfig:
     return merged
 
 
-def _one_line(error: BaseException) -> str:
-    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
-    if error.__cause__ is not None:
-        lines += [line.strip() for line in str(error.__cause__).splitlines()[:1] if line.strip()]
-    return " ".join(lines)
-
-
 def compose_command_line(overrides: list[str]) -> DictConfig:
     """The config that ``python -m ttt_mc OVERRIDES`` trains with, composed as Hydra composes it."""
-    job_overrides = [o for o in overrides if not o.lstrip("+~").startswith("hydra.")]
-    try:
-        with initialize_config_dir(str(config_dir()), version_base=None):
-            cfg = compose("config", overrides=job_overrides)
-    except MissingConfigException as error:
-        if error.missing_cfg_file and "/" in error.missing_cfg_file and error.options:
-            group, name = error.missing_cfg_file.rsplit("/", 1)
-            raise ConfigError(f"{group}={name}: unknown {group}; expected one of {', '.join(error.options)}") from None
-        raise ConfigError(_one_line(error)) from None
-    except HydraException as error:
-        raise ConfigError(_one_line(error)) from None
-    return resumed_config(cfg, job_overrides) if cfg.resume else cfg
+    cfg = compose_config("config", overrides)
+    return resumed_config(cfg, job_overrides(overrides)) if cfg.resume else cfg
 
 
 def check_command_line(arguments: list[str]) -> None:
-    """Validate a plain run's configuration; flags (``--help``, ``--cfg``, ``-m``) are left to Hydra."""
-    if any(argument.startswith("-") for argument in arguments):
-        return
+    """Validate a plain run's configuration."""
     from ttt_mc.training.config import validate_config
 
     validate_config(compose_command_line(arguments))
 
 
-def _report(error: UserError) -> None:
-    if os.environ.get("HYDRA_FULL_ERROR") == "1":
-        raise error
-    print(f"error: {error}", file=sys.stderr)
-    sys.exit(USER_ERROR_STATUS)
-
-
-@hydra.main(config_path=str(config_dir()), config_name="config", version_base=None)
+@hydra.main(config_path=str(config_dir()), config_name="config", version_base=HYDRA_VERSION_BASE)
 def train_app(cfg: DictConfig) -> None:
     from ttt_mc.training import TrainingInterrupted, train  # heavy imports after Hydra has parsed the command line
 
@@ -116,7 +87,7 @@ def train_app(cfg: DictConfig) -> None:
                 return  # this run of the grid finished earlier
         rows = train(cfg, run_dir)
     except UserError as error:
-        _report(error)
+        report_user_error(error)
     except TrainingInterrupted as stopped:  # SIGINT/SIGTERM: checkpointed at the last finished iteration
         print(stopped, file=sys.stderr)
         sys.exit(stopped.exit_code)
@@ -132,11 +103,7 @@ def main() -> None:
     run-folder resolver, check the command line, then run the app."""
     bound_openmp_spin()
     OmegaConf.register_new_resolver("resume_or", resume_or, replace=True)
-    try:
-        check_command_line(sys.argv[1:])
-    except UserError as error:
-        _report(error)
-    train_app()
+    run_command(train_app, check_command_line)
 
 
 if __name__ == "__main__":

@@ -1,8 +1,10 @@
-"""Where the Hydra configuration lives, installed or in a source checkout."""
+"""Where the Hydra configuration lives, installed or in a source checkout, and the Hydra version it is read as."""
 
 from __future__ import annotations
 
 from pathlib import Path
+
+HYDRA_VERSION_BASE = "1.3"  # every command and every compose() reads conf/ with Hydra 1.3's defaults
 
 
 def config_dir() -> Path:

@@ -1,18 +1,43 @@
-"""``python -m ttt_mc.collect SWEEP_FOLDER``: every run's metrics and evaluations in one tidy CSV."""
+"""``python -m ttt_mc.collect sweep=SWEEP_FOLDER [out=CSV]``: every run's metrics and evaluations in one tidy CSV
+(:mod:`ttt_mc.experiments.collect`), a Hydra app on ``conf/collect.yaml``."""
 
 from __future__ import annotations
 
-import argparse
+from collections.abc import Sequence
+from dataclasses import dataclass
 
-from ttt_mc.experiments.collect import TIDY_FILE, collect
+import hydra
+from hydra.core.config_store import ConfigStore
+from omegaconf import DictConfig
+
+from ttt_mc._cli import run_command, run_typed, typed_settings
+from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
+from ttt_mc.experiments.collect import collect
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m ttt_mc.collect", description=__doc__)
-    parser.add_argument("sweep", help="a sweep folder (runs/<experiment>) or any folder holding run folders")
-    parser.add_argument("--out", help=f"where to write the CSV (default SWEEP/{TIDY_FILE})")
-    args = parser.parse_args(argv)
-    print(collect(args.sweep, args.out))
+@dataclass
+class CollectSettings:
+    """``conf/collect.yaml``: which sweep, and where its CSV goes (``None``: ``SWEEP/results.csv``)."""
+
+    sweep: str
+    out: str | None
+
+
+ConfigStore.instance().store(name="collect_settings", node=CollectSettings)
+
+
+def collect_sweep(settings: CollectSettings) -> None:
+    print(collect(settings.sweep, settings.out))
+
+
+@hydra.main(config_path=str(config_dir()), config_name="collect", version_base=HYDRA_VERSION_BASE)
+def collect_app(cfg: DictConfig) -> None:
+    run_typed(collect_sweep, cfg)
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """The command line (``argv``: default ``sys.argv[1:]``)."""
+    run_command(collect_app, lambda arguments: typed_settings("collect", arguments), argv)
 
 
 if __name__ == "__main__":

@@ -1,20 +1,50 @@
-"""``python -m ttt_mc.report SWEEP_FOLDER``: the results report (markdown and figures) of a sweep."""
+"""``python -m ttt_mc.report sweep=SWEEP_FOLDER [out=docs/results.md]``: the results report (markdown and figures)
+of a sweep (:mod:`ttt_mc.experiments.report`), a Hydra app on ``conf/report.yaml``."""
 
 from __future__ import annotations
 
-import argparse
+from collections.abc import Sequence
+from dataclasses import dataclass
 
+import hydra
+from hydra.core.config_store import ConfigStore
+from omegaconf import DictConfig
+
+from ttt_mc._cli import run_command, run_typed, typed_settings
+from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
+from ttt_mc.errors import ConfigError
 from ttt_mc.experiments.report import write_report
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m ttt_mc.report", description=__doc__)
-    parser.add_argument("sweep", help="a sweep folder (runs/<experiment>) or any folder holding run folders")
-    parser.add_argument("--out", default="docs/results.md", help="the markdown file; figures go beside it")
-    parser.add_argument("--reps", type=int, default=2000, help="bootstrap resamples per interval")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the bootstrap")
-    args = parser.parse_args(argv)
-    print(write_report(args.sweep, args.out, args.reps, args.seed))
+@dataclass
+class ReportSettings:
+    """``conf/report.yaml``: which sweep, where the markdown goes, the bootstrap's resamples and seed."""
+
+    sweep: str
+    out: str
+    reps: int
+    seed: int
+
+    def __post_init__(self) -> None:
+        if self.reps < 1:
+            raise ConfigError(f"reps={self.reps}: expected a positive number of bootstrap resamples")
+
+
+ConfigStore.instance().store(name="report_settings", node=ReportSettings)
+
+
+def report(settings: ReportSettings) -> None:
+    print(write_report(settings.sweep, settings.out, settings.reps, settings.seed))
+
+
+@hydra.main(config_path=str(config_dir()), config_name="report", version_base=HYDRA_VERSION_BASE)
+def report_app(cfg: DictConfig) -> None:
+    run_typed(report, cfg)
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """The command line (``argv``: default ``sys.argv[1:]``)."""
+    run_command(report_app, lambda arguments: typed_settings("report", arguments), argv)
 
 
 if __name__ == "__main__":

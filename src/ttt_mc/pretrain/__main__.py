@@ -9,7 +9,7 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from ttt_mc._paths import config_dir
+from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
 from ttt_mc.models import build_mae_with_info, save_mae_checkpoint
 from ttt_mc.pretrain.data import heldout_crops, load_image_pool
 from ttt_mc.pretrain.train import PretrainSettings, pretrain
@@ -44,7 +44,7 @@ def run(cfg: DictConfig, out_dir: Path) -> None:
         print(f"exported: {path} ({path.stat().st_size / 2**20:.1f} MiB)")
 
 
-@hydra.main(config_path=str(config_dir()), config_name="pretrain", version_base="1.3")
+@hydra.main(config_path=str(config_dir()), config_name="pretrain", version_base=HYDRA_VERSION_BASE)
 def main(cfg: DictConfig) -> None:
     out_dir = Path(cfg.out_dir) if cfg.out_dir is not None else Path(HydraConfig.get().runtime.output_dir)
     run(cfg, out_dir)

@@ -21,7 +21,7 @@ from omegaconf import DictConfig
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
-from ttt_mc._paths import config_dir
+from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
 from ttt_mc.envs import make_env
 from ttt_mc.models import MaskedAutoencoderViT, build_mae
 from ttt_mc.probe.features import FEATURES, encoder_features, pixel_features
@@ -156,7 +156,7 @@ def print_table(table: dict[tuple[str, str], ProbeScores], test: ProbeFrames, cf
         )
 
 
-@hydra.main(config_path=str(config_dir()), config_name="probe", version_base="1.3")
+@hydra.main(config_path=str(config_dir()), config_name="probe", version_base=HYDRA_VERSION_BASE)
 def main(cfg: DictConfig) -> None:
     run(cfg)
 

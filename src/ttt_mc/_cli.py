@@ -1,0 +1,130 @@
+"""What every command line shares: its config composed as Hydra composes it, and bad input as one line.
+
+Each command (``ttt-mc``, ``ttt-mc-evaluate``, ``ttt-mc-report``, ...) is a Hydra app on its ``conf/`` file.
+Before the app runs, :func:`run_command` composes the same command line with Hydra's compose API, so that an
+unknown name or a value of the wrong type is reported as one ``error:`` line on stderr with exit status 2
+(``HYDRA_FULL_ERROR=1`` shows the traceback) before Hydra writes anything.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import typing
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from hydra import compose, initialize_config_dir
+from hydra.errors import HydraException, MissingConfigException
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import ConfigKeyError, MissingMandatoryValue, OmegaConfBaseException, ValidationError
+
+from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
+from ttt_mc.errors import ConfigError, UserError
+
+USER_ERROR_STATUS = 2
+
+
+def one_line(error: BaseException) -> str:
+    """An error's message and the first line of its cause, joined on one line."""
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    if error.__cause__ is not None:
+        lines += [line.strip() for line in str(error.__cause__).splitlines()[:1] if line.strip()]
+    return " ".join(lines)
+
+
+USER_ERRORS = (UserError, FileNotFoundError)  # what a command reports as one line: input the user can fix
+
+
+def report_user_error(error: Exception) -> None:
+    """Print ``error: MESSAGE`` on stderr and exit with status 2 (``HYDRA_FULL_ERROR=1``: raise it instead)."""
+    if os.environ.get("HYDRA_FULL_ERROR") == "1":
+        raise error
+    print(f"error: {error}", file=sys.stderr)
+    sys.exit(USER_ERROR_STATUS)
+
+
+TYPE_WORDS = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
+
+
+def _expected_type(schema: object, key: object) -> str:
+    """The type of ``schema``'s field ``key`` in words (``an integer or null``)."""
+    try:
+        hint = typing.get_type_hints(schema)[key]
+    except (TypeError, KeyError, NameError):
+        return "a value of the setting's type"
+    args = [arg for arg in typing.get_args(hint) if arg is not type(None)]
+    optional = len(args) == 1 and len(typing.get_args(hint)) == 2
+    inner = args[0] if optional else hint
+    word = TYPE_WORDS.get(inner, getattr(inner, "__name__", str(inner)))
+    return f"{word} or null" if optional else word
+
+
+def _composition_error(error: HydraException, config_name: str) -> ConfigError:
+    """Hydra's multi-line composition error as one line naming the key (or group) and what was expected."""
+    if isinstance(error, MissingConfigException) and error.missing_cfg_file and error.options:
+        group, _, name = error.missing_cfg_file.rpartition("/")
+        return ConfigError(f"{group}={name}: unknown {group}; expected one of {', '.join(error.options)}")
+    cause = error.__cause__
+    if isinstance(cause, ValidationError) and cause.full_key:
+        return ConfigError(f"{cause.full_key}={cause.value!r}: expected {_expected_type(cause.object_type, cause.key)}")
+    if isinstance(cause, (ConfigKeyError, AttributeError)) and isinstance(cause, OmegaConfBaseException):
+        known = [k for k in cause.parent_node if k != "hydra"] if isinstance(cause.parent_node, DictConfig) else []
+        where = f"; expected one of {', '.join(map(str, known))}" if known else f" of conf/{config_name}.yaml"
+        return ConfigError(f"{cause.full_key}: unknown setting{where}")
+    return ConfigError(one_line(error))
+
+
+def job_overrides(overrides: Sequence[str]) -> list[str]:
+    """The overrides of the job's config: all but Hydra's own (``hydra.run.dir=...``)."""
+    return [o for o in overrides if not o.lstrip("+~").startswith("hydra.")]
+
+
+def compose_config(config_name: str, overrides: Sequence[str]) -> DictConfig:
+    """``conf/<config_name>.yaml`` with the command line's :func:`job_overrides`, as the app will see it; a
+    :class:`ConfigError` for what Hydra cannot compose."""
+    try:
+        with initialize_config_dir(str(config_dir()), version_base=HYDRA_VERSION_BASE):
+            return compose(config_name, overrides=job_overrides(overrides))
+    except HydraException as error:
+        raise _composition_error(error, config_name) from None
+
+
+def typed(cfg: DictConfig) -> Any:
+    """A command's settings dataclass (the schema its ``conf/`` file names first) from its composed config."""
+    try:
+        return OmegaConf.to_object(cfg)
+    except MissingMandatoryValue as error:
+        raise ConfigError(f"{error.full_key} is missing: expected {error.full_key}=VALUE") from None
+
+
+def typed_settings(config_name: str, overrides: Sequence[str]) -> Any:
+    """:func:`typed` of :func:`compose_config`: the command line's settings, or a :class:`ConfigError`."""
+    return typed(compose_config(config_name, overrides))
+
+
+def run_typed(work: Callable[[Any], object], cfg: DictConfig) -> None:
+    """The body of a command's Hydra app: ``work`` on the typed settings; bad input is one ``error:`` line."""
+    try:
+        work(typed(cfg))
+    except USER_ERRORS as error:
+        report_user_error(error)
+
+
+def run_command(
+    app: Callable[[], None], check: Callable[[list[str]], object], argv: Sequence[str] | None = None
+) -> None:
+    """Check the command line with ``check`` (bad input: one ``error:`` line, exit 2), then run the Hydra app.
+
+    Flags (``--help``, ``--cfg``, ``-m``) are left to Hydra. ``argv`` (default ``sys.argv[1:]``) replaces the
+    process's arguments, so that a test can run a command in-process.
+    """
+    if argv is not None:
+        sys.argv = [sys.argv[0], *argv]
+    arguments = sys.argv[1:]
+    try:
+        if not any(argument.startswith("-") for argument in arguments):
+            check(arguments)
+    except UserError as error:
+        report_user_error(error)
+    app()
