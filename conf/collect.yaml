@@ -1,6 +1,6 @@
 # ttt-mc collect: python -m ttt_mc.collect sweep=runs/cpu_reach (or ttt-mc-collect ...)
+# The types of these settings: ttt_mc.collect.CollectSettings
 defaults:
-  - collect_settings  # the types: ttt_mc.collect.CollectSettings
   - override hydra/job_logging: disabled
   - override hydra/hydra_logging: disabled
   - _self_
@@ -12,3 +12,6 @@ hydra:         # writes only the CSV: no Hydra output folder
   run:
     dir: .
   output_subdir: null
+  help:
+    header: "python -m ttt_mc.collect sweep=SWEEP_FOLDER [out=CSV]: every run's metrics and evaluations in one tidy CSV\n"
+    template: "${hydra.help.header}\n== Config ==\nOverride anything in the config (key=value)\n\n$CONFIG\n${hydra.help.footer}"

@@ -1,6 +1,6 @@
 # ttt-mc report: python -m ttt_mc.report sweep=runs/cpu_reach out=docs/results.md (or ttt-mc-report ...)
+# The types of these settings: ttt_mc.report.ReportSettings
 defaults:
-  - report_settings   # the types: ttt_mc.report.ReportSettings
   - override hydra/job_logging: disabled
   - override hydra/hydra_logging: disabled
   - _self_
@@ -14,3 +14,6 @@ hydra:                  # writes only the report: no Hydra output folder
   run:
     dir: .
   output_subdir: null
+  help:
+    header: "python -m ttt_mc.report sweep=SWEEP_FOLDER [out=docs/results.md]: the results report (markdown and figures) of a sweep\n"
+    template: "${hydra.help.header}\n== Config ==\nOverride anything in the config (key=value)\n\n$CONFIG\n${hydra.help.footer}"

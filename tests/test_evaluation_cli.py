@@ -16,10 +16,20 @@ from PIL import Image
 from ttt_mc._paths import config_dir
 from ttt_mc.envs import make_env
 from ttt_mc.envs.scripted import run_scripted_episode
-from ttt_mc.evaluation.cli import main, set_scene_options
+from ttt_mc.evaluate import main as evaluate_main
+from ttt_mc.evaluation.evaluate import set_scene_options
 from ttt_mc.training import train
 
 QUICK = ["episodes=3", "num_envs=2", "task.env.episode_length=6", "gif.size=48"]
+
+
+def main(argv: list[str]) -> int:
+    """``python -m ttt_mc.evaluate ARGV`` in this process: its exit status."""
+    try:
+        evaluate_main(argv)
+    except SystemExit as stopped:
+        return stopped.code
+    return 0
 
 
 @pytest.fixture(scope="module")
@@ -82,11 +92,13 @@ def test_the_scripted_controller_through_the_cli_gives_its_known_success(tmp_pat
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["episodes=0"], "episodes must be a positive integer, got 0"),
-        (["deterministic=maybe"], "deterministic must be true or false, got 'maybe'"),
-        (["seed=abc"], "seed must be an integer, got 'abc'"),
+        (["episodes=0"], "episodes=0: expected a positive integer"),
+        (["deterministic=maybe"], "deterministic='maybe': expected true or false"),
+        (["seed=abc"], "seed='abc': expected an integer"),
         (["adapt=sometimes"], "adapt='sometimes'; expected one of"),
-        (["colour=red"], "unknown setting 'colour'"),
+        (["colour=red"], "colour: unknown setting; expected one of run, checkpoint"),
+        (["adapt.every=often"], "adapt.every='often': expected an integer"),
+        (["episodes"], "expected key=value"),
         (["task.iterations=3"], "'task.iterations' is not a scene option"),
         (["policy=scripted", "adapt=online"], "no encoder to adapt"),
         (["task.env.distractor=size"], "unknown distractor 'size'; valid values: ['sphere']"),

@@ -9,15 +9,33 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
+from ttt_mc._cli import typed_settings
 from ttt_mc._paths import config_dir
 from ttt_mc.envs.shifts import SHIFT_VALUES
-from ttt_mc.evaluation.cli import EvaluationError
+from ttt_mc.evaluation.settings import EvaluateSettings, EvaluationError, evaluation_overrides
 from ttt_mc.experiments.collect import collect
 from ttt_mc.experiments.report import write_report
-from ttt_mc.experiments.shift_suite import finished_runs, main, run_suite, suite_jobs
+from ttt_mc.experiments.shift_suite import finished_runs, run_suite, suite_jobs
+from ttt_mc.shift_suite import main as suite_main
 from ttt_mc.training import train
 
 QUICK = ["episodes=2", "num_envs=2", "task.env.episode_length=4", "gif.enabled=false"]
+
+
+def quick() -> EvaluateSettings:
+    """The settings ``python -m ttt_mc.evaluate QUICK`` runs with, for every evaluation of the suite."""
+    return typed_settings("evaluate", evaluation_overrides(QUICK), EvaluateSettings)
+
+
+def main(argv: list[str]) -> int:
+    """``python -m ttt_mc.shift_suite ARGV`` in this process: its exit status."""
+    try:
+        suite_main(argv)
+    except SystemExit as stopped:
+        return stopped.code
+    return 0
+
+
 REACH_SUITE_FIRST = 1 + len(SHIFT_VALUES) + 2  # plain scene, one value per scene shift, goal colour, distractor
 
 
@@ -47,11 +65,12 @@ def test_jobs_cover_each_shift_for_finished_runs_and_only_adapt_off_without_an_e
     assert len([job for job in everything if job.run.name == "method=oracle"]) == 1 + 15 + 4
 
 
-def test_suite_writes_one_summary_per_job_skips_them_next_time_and_the_report_draws_them(sweep, tmp_path):
-    assert run_suite(sweep, "first", ["off"], QUICK) == (2 * REACH_SUITE_FIRST, 0)
+def test_suite_writes_one_summary_per_job_skips_them_next_time_and_the_report_draws_them(sweep, tmp_path, capsys):
+    assert run_suite(sweep, "first", ["off"], quick()) == (2 * REACH_SUITE_FIRST, 0)
     summary = json.loads((sweep / "method=mvp" / "eval" / "episode_length-4_lighting-dim_adapt-off.json").read_text())
     assert summary["shift"] == "lighting=dim" and summary["episodes"] == 2
-    assert run_suite(sweep, "first", ["off"], QUICK) == (0, 2 * REACH_SUITE_FIRST)
+    assert main([f"sweep={sweep}", "shifts=first", "modes=[off]", *QUICK]) == 0  # the command line, all there
+    assert f"0 evaluations run, {2 * REACH_SUITE_FIRST} already there" in capsys.readouterr().out
     collect(sweep)
     report = write_report(sweep, tmp_path / "results.md", reps=50).read_text()
     suite = report.split("## Success under each test-time shift")[1]
@@ -68,7 +87,10 @@ def test_suite_writes_one_summary_per_job_skips_them_next_time_and_the_report_dr
 def test_bad_arguments_name_the_value(sweep, tmp_path, capsys):
     with pytest.raises(EvaluationError, match="shifts='most'"):
         suite_jobs(sweep, "most", ["off"])
-    assert main([str(tmp_path)]) == 2
+    assert main([f"sweep={tmp_path}"]) == 2
     assert "no finished runs below" in capsys.readouterr().err
     assert main(["shifts=first"]) == 2
-    assert "usage: python -m ttt_mc.shift_suite SWEEP_FOLDER" in capsys.readouterr().out
+    assert "error: sweep is missing: expected sweep=" in capsys.readouterr().err
+    assert main([f"sweep={sweep}", "modes=[off,sometimes]"]) == 2
+    assert "modes=['off', 'sometimes']: expected a non-empty list of" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []

@@ -51,3 +51,22 @@ def test_top_level_names():
     assert make_env is envs_make_env and FrozenFeatureExtractor is policy_extractor and TTTHook is hook_class
     assert callable(build_mae) and callable(build_encoder)
     assert set(ttt_mc.__all__) >= {"TTTHook", "FrozenFeatureExtractor", "make_env", "build_mae", "build_encoder"}
+
+
+def test_every_command_is_a_script_and_a_hydra_app_of_one_version():
+    import importlib
+    import tomllib
+    from pathlib import Path
+
+    pyproject = Path(__file__).resolve().parents[1] / "pyproject.toml"
+    scripts = tomllib.loads(pyproject.read_text())["project"]["scripts"]
+    commands = ("", "-evaluate", "-shift-suite", "-collect", "-report", "-pretrain", "-probe")
+    assert {f"ttt-mc{command}" for command in commands} <= set(scripts)
+    for target in scripts.values():
+        module, _, function = target.partition(":")
+        source = Path(importlib.import_module(module).__file__).read_text()
+        assert callable(getattr(importlib.import_module(module), function)), target
+        assert "@hydra.main(" in source and "version_base=HYDRA_VERSION_BASE" in source, module
+    for path in Path(importlib.import_module("ttt_mc").__file__).parent.rglob("*.py"):  # compose() calls too
+        text = path.read_text()
+        assert text.count("version_base=") == text.count("version_base=HYDRA_VERSION_BASE"), path

@@ -12,9 +12,11 @@ import os
 import sys
 import typing
 from collections.abc import Callable, Sequence
-from typing import Any
+from contextlib import nullcontext
+from typing import TypeVar
 
 from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
 from hydra.errors import HydraException, MissingConfigException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, MissingMandatoryValue, OmegaConfBaseException, ValidationError
@@ -23,6 +25,7 @@ from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
 from ttt_mc.errors import ConfigError, UserError
 
 USER_ERROR_STATUS = 2
+T = TypeVar("T")
 
 
 def one_line(error: BaseException) -> str:
@@ -60,19 +63,27 @@ def _expected_type(schema: object, key: object) -> str:
     return f"{word} or null" if optional else word
 
 
-def _composition_error(error: HydraException, config_name: str) -> ConfigError:
+def _omegaconf_error(cause: OmegaConfBaseException) -> ConfigError | None:
+    """OmegaConf's error for a value of the wrong type or an unknown key, as one line; None for others."""
+    if isinstance(cause, ValidationError) and cause.full_key:
+        return ConfigError(f"{cause.full_key}={cause.value!r}: expected {_expected_type(cause.object_type, cause.key)}")
+    if isinstance(cause, MissingMandatoryValue):
+        return ConfigError(f"{cause.full_key} is missing: expected {cause.full_key}=VALUE")
+    if isinstance(cause, (ConfigKeyError, AttributeError)):
+        parent = cause.parent_node
+        known = [key for key in parent if key != "hydra"] if isinstance(parent, DictConfig) else []
+        return ConfigError(f"{cause.full_key}: unknown setting; expected one of {', '.join(map(str, known))}")
+    return None
+
+
+def _composition_error(error: HydraException) -> ConfigError:
     """Hydra's multi-line composition error as one line naming the key (or group) and what was expected."""
     if isinstance(error, MissingConfigException) and error.missing_cfg_file and error.options:
         group, _, name = error.missing_cfg_file.rpartition("/")
         return ConfigError(f"{group}={name}: unknown {group}; expected one of {', '.join(error.options)}")
     cause = error.__cause__
-    if isinstance(cause, ValidationError) and cause.full_key:
-        return ConfigError(f"{cause.full_key}={cause.value!r}: expected {_expected_type(cause.object_type, cause.key)}")
-    if isinstance(cause, (ConfigKeyError, AttributeError)) and isinstance(cause, OmegaConfBaseException):
-        known = [k for k in cause.parent_node if k != "hydra"] if isinstance(cause.parent_node, DictConfig) else []
-        where = f"; expected one of {', '.join(map(str, known))}" if known else f" of conf/{config_name}.yaml"
-        return ConfigError(f"{cause.full_key}: unknown setting{where}")
-    return ConfigError(one_line(error))
+    converted = _omegaconf_error(cause) if isinstance(cause, OmegaConfBaseException) else None
+    return converted or ConfigError(one_line(error))
 
 
 def job_overrides(overrides: Sequence[str]) -> list[str]:
@@ -83,48 +94,62 @@ def job_overrides(overrides: Sequence[str]) -> list[str]:
 def compose_config(config_name: str, overrides: Sequence[str]) -> DictConfig:
     """``conf/<config_name>.yaml`` with the command line's :func:`job_overrides`, as the app will see it; a
     :class:`ConfigError` for what Hydra cannot compose."""
+    inside_an_app = GlobalHydra.instance().is_initialized()  # a running app on conf/ (evaluating the scripted task)
+    context = (
+        nullcontext() if inside_an_app else initialize_config_dir(str(config_dir()), version_base=HYDRA_VERSION_BASE)
+    )
     try:
-        with initialize_config_dir(str(config_dir()), version_base=HYDRA_VERSION_BASE):
+        with context:
             return compose(config_name, overrides=job_overrides(overrides))
     except HydraException as error:
-        raise _composition_error(error, config_name) from None
+        raise _composition_error(error) from None
 
 
-def typed(cfg: DictConfig) -> Any:
-    """A command's settings dataclass (the schema its ``conf/`` file names first) from its composed config."""
+def typed(cfg: DictConfig, schema: type[T]) -> T:
+    """The dataclass ``schema`` (its fields' types) filled from ``cfg`` (its values: the defaults live in
+    ``conf/``); a value of the wrong type, a missing or an unknown one is a :class:`ConfigError`."""
     try:
-        return OmegaConf.to_object(cfg)
-    except MissingMandatoryValue as error:
-        raise ConfigError(f"{error.full_key} is missing: expected {error.full_key}=VALUE") from None
+        return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), cfg))
+    except OmegaConfBaseException as error:
+        raise (_omegaconf_error(error) or ConfigError(one_line(error))) from None
 
 
-def typed_settings(config_name: str, overrides: Sequence[str]) -> Any:
+def typed_settings(config_name: str, overrides: Sequence[str], schema: type[T]) -> T:
     """:func:`typed` of :func:`compose_config`: the command line's settings, or a :class:`ConfigError`."""
-    return typed(compose_config(config_name, overrides))
+    return typed(compose_config(config_name, overrides), schema)
 
 
-def run_typed(work: Callable[[Any], object], cfg: DictConfig) -> None:
-    """The body of a command's Hydra app: ``work`` on the typed settings; bad input is one ``error:`` line."""
+def run_typed(
+    work: Callable[[T], object],
+    cfg: DictConfig,
+    schema: type[T],
+    user_errors: tuple[type[Exception], ...] = USER_ERRORS,
+) -> None:
+    """The body of a command's Hydra app: ``work`` on the typed settings; ``user_errors`` are one ``error:`` line."""
     try:
-        work(typed(cfg))
-    except USER_ERRORS as error:
+        work(typed(cfg, schema))
+    except user_errors as error:
         report_user_error(error)
 
 
 def run_command(
-    app: Callable[[], None], check: Callable[[list[str]], object], argv: Sequence[str] | None = None
+    app: Callable[[], None],
+    check: Callable[[list[str]], object],
+    argv: Sequence[str] | None = None,
+    rewrite: Callable[[list[str]], list[str]] | None = None,
 ) -> None:
     """Check the command line with ``check`` (bad input: one ``error:`` line, exit 2), then run the Hydra app.
 
-    Flags (``--help``, ``--cfg``, ``-m``) are left to Hydra. ``argv`` (default ``sys.argv[1:]``) replaces the
-    process's arguments, so that a test can run a command in-process.
+    ``rewrite`` turns a command's short forms into Hydra overrides first. Flags (``--help``, ``--cfg``, ``-m``)
+    are left to Hydra. ``argv`` (default ``sys.argv[1:]``) replaces the process's arguments, so that a test
+    can run a command in-process.
     """
-    if argv is not None:
-        sys.argv = [sys.argv[0], *argv]
-    arguments = sys.argv[1:]
-    try:
-        if not any(argument.startswith("-") for argument in arguments):
+    arguments = list(sys.argv[1:] if argv is None else argv)
+    if not any(argument.startswith("-") for argument in arguments):
+        try:
+            arguments = rewrite(arguments) if rewrite is not None else arguments
             check(arguments)
-    except UserError as error:
-        report_user_error(error)
+        except UserError as error:
+            report_user_error(error)
+    sys.argv = [sys.argv[0], *arguments]
     app()

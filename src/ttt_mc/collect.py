@@ -7,7 +7,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import hydra
-from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig
 
 from ttt_mc._cli import run_command, run_typed, typed_settings
@@ -23,21 +22,18 @@ class CollectSettings:
     out: str | None
 
 
-ConfigStore.instance().store(name="collect_settings", node=CollectSettings)
-
-
 def collect_sweep(settings: CollectSettings) -> None:
     print(collect(settings.sweep, settings.out))
 
 
 @hydra.main(config_path=str(config_dir()), config_name="collect", version_base=HYDRA_VERSION_BASE)
 def collect_app(cfg: DictConfig) -> None:
-    run_typed(collect_sweep, cfg)
+    run_typed(collect_sweep, cfg, CollectSettings)
 
 
 def main(argv: Sequence[str] | None = None) -> None:
     """The command line (``argv``: default ``sys.argv[1:]``)."""
-    run_command(collect_app, lambda arguments: typed_settings("collect", arguments), argv)
+    run_command(collect_app, lambda arguments: typed_settings("collect", arguments, CollectSettings), argv)
 
 
 if __name__ == "__main__":

@@ -1,8 +1,64 @@
-"""``python -m ttt_mc.evaluate run=RUN_FOLDER``: see :mod:`ttt_mc.evaluation.cli`."""
+"""``python -m ttt_mc.evaluate run=RUN_FOLDER [key=value ...]``: evaluate a trained policy, optionally adapting.
 
-import sys
+A Hydra app on ``conf/evaluate.yaml`` (:class:`~ttt_mc.evaluation.settings.EvaluateSettings`): evaluation
+settings (``episodes=50``, ``adapt=episodic``, ``adapt.every=5``, ``gif.enabled=false``, ...) and scene
+overrides of the run's task (``task.env.distractor=size``, ``task.env.lighting=dim``). Writes
+``eval/<name>.csv`` (one row per episode), ``eval/<name>.json`` (the summary) and ``eval/<name>.gif`` into the
+run folder (:func:`ttt_mc.evaluation.evaluate.evaluate`) and prints the success rate with its 95 % Wilson
+interval. Bad input is one ``error:`` line with exit status 2.
+"""
 
-from ttt_mc.evaluation.cli import main
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import hydra
+from omegaconf import DictConfig
+
+from ttt_mc._cli import run_command, run_typed, typed_settings
+from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
+
+if TYPE_CHECKING:
+    from ttt_mc.evaluation.settings import EvaluateSettings
+
+# the scene's own checks (an unknown distractor) raise ValueError: input the user can fix, as a missing file
+USER_ERRORS = (ValueError, FileNotFoundError)
+
+
+def evaluate_and_print(settings: EvaluateSettings) -> None:
+    from ttt_mc.evaluation.evaluate import evaluate
+
+    summary = evaluate(settings)
+    low, high = summary["success_low"], summary["success_high"]
+    print(
+        f"{summary['name']}: success {100 * summary['success_rate']:.1f} % [{100 * low:.1f}, {100 * high:.1f}] "
+        f"(95 % Wilson, n={summary['episodes']}), mean return {summary['mean_return']:.2f}, "
+        f"mean length {summary['mean_length']:.1f}"
+    )
+    print(f"written: {', '.join(summary['files'])}")
+
+
+@hydra.main(config_path=str(config_dir()), config_name="evaluate", version_base=HYDRA_VERSION_BASE)
+def evaluate_app(cfg: DictConfig) -> None:
+    from ttt_mc.evaluation.settings import EvaluateSettings
+
+    run_typed(evaluate_and_print, cfg, EvaluateSettings, USER_ERRORS)
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """The command line (``argv``: default ``sys.argv[1:]``); MuJoCo renders headless (EGL) unless told."""
+    os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is first imported
+    from ttt_mc.evaluation.settings import EvaluateSettings, evaluation_overrides
+
+    run_command(
+        evaluate_app,
+        lambda overrides: typed_settings("evaluate", overrides, EvaluateSettings),
+        argv,
+        rewrite=evaluation_overrides,
+    )
+
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main()

@@ -7,7 +7,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import hydra
-from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig
 
 from ttt_mc._cli import run_command, run_typed, typed_settings
@@ -30,21 +29,18 @@ class ReportSettings:
             raise ConfigError(f"reps={self.reps}: expected a positive number of bootstrap resamples")
 
 
-ConfigStore.instance().store(name="report_settings", node=ReportSettings)
-
-
 def report(settings: ReportSettings) -> None:
     print(write_report(settings.sweep, settings.out, settings.reps, settings.seed))
 
 
 @hydra.main(config_path=str(config_dir()), config_name="report", version_base=HYDRA_VERSION_BASE)
 def report_app(cfg: DictConfig) -> None:
-    run_typed(report, cfg)
+    run_typed(report, cfg, ReportSettings)
 
 
 def main(argv: Sequence[str] | None = None) -> None:
     """The command line (``argv``: default ``sys.argv[1:]``)."""
-    run_command(report_app, lambda arguments: typed_settings("report", arguments), argv)
+    run_command(report_app, lambda arguments: typed_settings("report", arguments, ReportSettings), argv)
 
 
 if __name__ == "__main__":

@@ -1,11 +1,14 @@
 """Evaluate a trained run (or the scripted controller) on its task or a shifted one; write CSV, JSON and GIF.
 
-The policy is rebuilt with the training builders from the run's config; :func:`model_state` is the only code
-that knows the checkpoint's layout.
+:func:`evaluate` takes the typed :class:`~ttt_mc.evaluation.settings.EvaluateSettings` (``python -m
+ttt_mc.evaluate`` and the shift suite build them) and returns the summary. The policy is rebuilt with the
+training builders from the run's config; :func:`model_state` is the only code that knows the checkpoint's
+layout.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Mapping
 from pathlib import Path
@@ -19,10 +22,11 @@ from ttt_mc._io import atomic_write_bytes
 from ttt_mc.envs.factory import ENV_OPTIONS
 from ttt_mc.evaluation.episodes import ScriptedPolicy, run_episodes
 from ttt_mc.evaluation.recording import EpisodeRecorder
+from ttt_mc.evaluation.settings import EvaluateSettings, EvaluationError
 from ttt_mc.models import MaskedAutoencoderViT
 from ttt_mc.training.config import resolve_device
 from ttt_mc.training.from_config import env_from_config, mae_from_config, policy_from_config
-from ttt_mc.training.run_dir import read_checkpoint
+from ttt_mc.training.run_dir import CONFIG_FILE, RunDir, read_checkpoint
 from ttt_mc.ttt import DeploymentTTT
 
 MODEL_KEYS = ("actor", "critic", "mae")
@@ -38,7 +42,7 @@ def model_state(checkpoint: Path) -> dict:
     return {key: state[key] for key in MODEL_KEYS}
 
 
-def evaluation_config(cfg: DictConfig, settings: DictConfig) -> DictConfig:
+def evaluation_config(cfg: DictConfig, settings: EvaluateSettings) -> DictConfig:
     """The run's config with the evaluation's env count, render workers and seed."""
     cfg = cfg.copy()
     with open_dict(cfg):
@@ -62,15 +66,17 @@ def trained_policy(cfg: DictConfig, env: EnvBase, state: dict, device: torch.dev
     return lambda td: policy.rollout_policy(td.to(device)).to(env.device), mae
 
 
-def deployment_adapter(settings: DictConfig, mae: MaskedAutoencoderViT | None, autocast: bool) -> DeploymentTTT | None:
+def deployment_adapter(
+    settings: EvaluateSettings, mae: MaskedAutoencoderViT | None, autocast: bool
+) -> DeploymentTTT | None:
     adapt = settings.adapt
-    if str(adapt.mode) == "off":
+    if adapt.mode == "off":
         return None
     if mae is None:
         raise ValueError(f"adapt={adapt.mode} needs a pixel policy with an encoder; this run's method has none")
     return DeploymentTTT(
         mae,
-        str(adapt.mode),
+        adapt.mode,
         settings.num_envs,
         every=adapt.every,
         window=adapt.window,
@@ -92,19 +98,74 @@ def shift_label(shift: Mapping[str, object] | None) -> str:
     return ",".join(f"{key}={value}" for key, value in scene) or "none"
 
 
-def evaluate(
-    cfg: DictConfig,
-    settings: DictConfig,
-    out: Path,
-    name: str,
-    checkpoint: Path | None,
-    shift: Mapping[str, object] | None = None,
-) -> dict:
-    """Run ``settings.episodes`` episodes; write ``out/<name>.csv``, ``.json`` (returned) and ``.gif``.
+def run_folder(settings: EvaluateSettings) -> Path | None:
+    """The run folder named by ``run=`` or holding ``checkpoint=``."""
+    if settings.run is not None:
+        folder = Path(settings.run)
+    elif settings.checkpoint is not None:
+        folder = Path(settings.checkpoint).parent
+    elif settings.policy == "trained":
+        raise EvaluationError("give run=RUN_FOLDER or checkpoint=PATH (or policy=scripted task=NAME)")
+    else:
+        return None
+    if not RunDir(folder).config.is_file():
+        raise EvaluationError(f"{folder} is not a ttt_mc run folder (no {CONFIG_FILE})")
+    return folder
 
-    ``shift``: the scene overrides ``cfg`` already carries on top of the run's own scene; the summary names them
-    (``shift``), so that results can be grouped by condition.
-    """
+
+def checkpoint_path(settings: EvaluateSettings, folder: Path | None) -> Path | None:
+    """The checkpoint a trained policy loads (``checkpoint=``, else the run's); None for the scripted one."""
+    if settings.policy == "scripted":
+        return None
+    checkpoint = Path(settings.checkpoint) if settings.checkpoint is not None else RunDir(folder).checkpoint
+    if not checkpoint.is_file():
+        raise EvaluationError(f"no checkpoint at {checkpoint}")
+    return checkpoint
+
+
+def run_config(settings: EvaluateSettings, folder: Path | None) -> DictConfig:
+    """The run's saved config, or (scripted controller without a run) the default config on ``task=``."""
+    if folder is not None:
+        run = RunDir(folder)
+        cfg = run.load_config()
+        missing = [key for key in ("task", "method", "scale", "encoder") if key not in cfg]
+        if missing:
+            raise EvaluationError(f"{run.config} is not a ttt_mc training config (no {missing})")
+        return cfg
+    if settings.task.name is None:
+        raise EvaluationError("policy=scripted without a run needs task=NAME")
+    from ttt_mc._cli import compose_config
+
+    return compose_config("config", [f"task={settings.task.name}"])
+
+
+def set_scene_options(cfg: DictConfig, options: Mapping[str, object]) -> None:
+    """Scene overrides on top of the run's own ``task.env``."""
+    with open_dict(cfg):
+        for key, value in options.items():
+            cfg.task.env[key] = value
+
+
+def output_dir(settings: EvaluateSettings, folder: Path | None) -> Path:
+    """``out``, else the run's ``eval/`` (``runs/scripted/eval`` for the scripted controller without a run)."""
+    return Path(settings.out) if settings.out is not None else RunDir(folder or Path("runs") / "scripted").eval_dir
+
+
+def summary_path(settings: EvaluateSettings) -> Path:
+    """Where :func:`evaluate` writes the summary of ``settings`` (the shift suite skips what is there)."""
+    return output_dir(settings, run_folder(settings)) / f"{settings.output_name()}.json"
+
+
+def evaluate(settings: EvaluateSettings) -> dict:
+    """Evaluate what ``settings`` names (a run, a checkpoint or the scripted controller) on its scene with the
+    scene overrides; write ``eval/<name>.csv``, ``.json`` and ``.gif`` (into the run folder, or ``out``) and
+    return the summary (its ``files``: what was written; its ``shift``: the scene overrides, so that results
+    can be grouped by condition)."""
+    folder = run_folder(settings)
+    checkpoint = checkpoint_path(settings, folder)
+    cfg = run_config(settings, folder)
+    set_scene_options(cfg, settings.scene)
+    out, name, shift = output_dir(settings, folder), settings.output_name(), settings.scene
     torch.set_num_threads(settings.threads)
     cfg = evaluation_config(cfg, settings)
     device = resolve_device(settings.device)
@@ -123,7 +184,7 @@ def evaluate(
             settings.episodes,
             deterministic=settings.deterministic,
             adapter=adapter,
-            synchronous=str(settings.adapt.mode) == "episodic",
+            synchronous=settings.adapt.mode == "episodic",
             on_step=recorder,
         )
     finally:
@@ -142,7 +203,7 @@ def evaluate(
         "deterministic": bool(settings.deterministic),
         "seed": settings.seed,
         "num_envs": settings.num_envs,
-        "adapt": OmegaConf.to_container(settings.adapt, resolve=True),
+        "adapt": dataclasses.asdict(settings.adapt),
         "adapt_updates": 0 if adapter is None else len(adapter.losses),
         "adapt_loss_mean": None if adapter is None or not adapter.losses else float(np.mean(adapter.losses)),
         **results.summary(),

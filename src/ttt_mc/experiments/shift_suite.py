@@ -2,27 +2,53 @@
 
 For each run folder below the sweep whose checkpoint reached its last iteration, for each condition of its
 task's suite (the plain scene, then each shift of ``envs.shifts.task_shifts`` one at a time: every named value,
-or only the first of each option with ``shifts=first``) and for each ``adapt`` mode, ``python -m ttt_mc.evaluate``
-runs in this process and writes ``RUN/eval/<condition>_adapt-<mode>.{csv,json,gif}``. An evaluation whose
-summary is already there is skipped, so a suite that was stopped continues where it stopped. Runs without an
-encoder (the oracle) are evaluated with ``adapt=off`` only.
+or only the first of each option with ``shifts=first``) and for each adapt mode (``modes``),
+:func:`ttt_mc.evaluation.evaluate.evaluate` runs in this process and writes
+``RUN/eval/<condition>_adapt-<mode>.{csv,json,gif}``. An evaluation whose summary is already there is skipped,
+so a suite that was stopped continues where it stopped. Runs without an encoder (the oracle) are evaluated
+with ``adapt=off`` only.
 """
 
 from __future__ import annotations
 
-import os
-import sys
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ttt_mc.evaluation.cli import EvaluationError, output_name, parse_arguments
-from ttt_mc.evaluation.cli import main as evaluate_main
+from omegaconf import DictConfig, OmegaConf
+
+from ttt_mc._cli import typed
+from ttt_mc.evaluation.evaluate import evaluate, summary_path
+from ttt_mc.evaluation.settings import ADAPT_MODES, EvaluateSettings, EvaluationError, TaskSelection
 from ttt_mc.experiments.collect import find_runs
 from ttt_mc.training.run_dir import RunDir
 
 BREADTHS = ("all", "first")
-SUITE_KEYS = ("shifts", "adapt")  # the suite's own arguments; every other key=value goes to each evaluation
+
+
+@dataclass
+class ShiftSuiteSettings:
+    """``conf/shift_suite.yaml``'s own settings: which sweep, how many values of each shift, which adapt modes."""
+
+    sweep: str
+    shifts: str
+    modes: list[str]
+
+    def __post_init__(self) -> None:
+        if self.shifts not in BREADTHS:
+            raise EvaluationError(f"shifts={self.shifts!r}; expected one of {BREADTHS}")
+        unknown = [mode for mode in self.modes if mode not in ADAPT_MODES]
+        if unknown or not self.modes:
+            raise EvaluationError(f"modes={self.modes}: expected a non-empty list of {ADAPT_MODES}")
+
+
+def suite_settings(cfg: DictConfig) -> tuple[ShiftSuiteSettings, EvaluateSettings]:
+    """The suite's own settings and those of every evaluation (the rest of ``conf/shift_suite.yaml``)."""
+    own = [field.name for field in dataclasses.fields(ShiftSuiteSettings)]
+    suite = typed(OmegaConf.masked_copy(cfg, own), ShiftSuiteSettings)
+    evaluation = typed(OmegaConf.masked_copy(cfg, [key for key in cfg if key not in own]), EvaluateSettings)
+    return suite, evaluation
 
 
 @dataclass(frozen=True)
@@ -33,13 +59,15 @@ class SuiteJob:
     shift: dict[str, str]
     adapt: str
 
-    def arguments(self, settings: Sequence[str]) -> list[str]:
-        scene = [f"task.env.{key}={value}" for key, value in self.shift.items()]
-        return [f"run={self.run}", f"adapt={self.adapt}", *settings, *scene]
-
-    def summary_path(self, settings: Sequence[str]) -> Path:
-        parsed, scene = parse_arguments(self.arguments(settings))
-        return RunDir(self.run).eval_dir / f"{output_name(parsed, scene)}.json"
+    def settings(self, evaluation: EvaluateSettings) -> EvaluateSettings:
+        """``evaluation`` for this job: its run, its scene on top of the given scene overrides, its mode."""
+        return dataclasses.replace(
+            evaluation,
+            run=str(self.run),
+            checkpoint=None,
+            task=TaskSelection(name=None, env={**evaluation.scene, **self.shift}),
+            adapt=dataclasses.replace(evaluation.adapt, mode=self.adapt),
+        )
 
 
 def finished_runs(sweep: Path) -> list[Path]:
@@ -49,8 +77,9 @@ def finished_runs(sweep: Path) -> list[Path]:
 
     runs = []
     for run in find_runs(sweep):
-        cfg = RunDir(run).load_config()
-        reached = RunDir(run).iteration()
+        folder = RunDir(run)
+        cfg = folder.load_config()
+        reached = folder.iteration()
         if reached is not None and reached >= total_iterations(cfg):
             runs.append((cfg.seed, str(run), run))
     return [run for _, _, run in sorted(runs)]
@@ -58,7 +87,7 @@ def finished_runs(sweep: Path) -> list[Path]:
 
 def suite_jobs(sweep: Path, breadth: str, adapt_modes: Sequence[str]) -> list[SuiteJob]:
     """Every evaluation of the suite over the finished runs of ``sweep``, run by run."""
-    from ttt_mc.envs.shifts import one_at_a_time, task_shifts  # here: MuJoCo loads after main() sets MUJOCO_GL
+    from ttt_mc.envs.shifts import one_at_a_time, task_shifts
     from ttt_mc.envs.tasks import TASKS
 
     if breadth not in BREADTHS:
@@ -73,12 +102,10 @@ def suite_jobs(sweep: Path, breadth: str, adapt_modes: Sequence[str]) -> list[Su
 
 
 def run_suite(
-    sweep: str | Path,
-    breadth: str = "all",
-    adapt_modes: Sequence[str] = ("off", "episodic"),
-    settings: Sequence[str] = (),
+    sweep: str | Path, breadth: str, adapt_modes: Sequence[str], evaluation: EvaluateSettings
 ) -> tuple[int, int]:
-    """Run the suite's missing evaluations; returns (evaluated now, skipped because already there)."""
+    """Run the suite's missing evaluations with the settings ``evaluation``; returns (evaluated now, skipped
+    because already there)."""
     sweep = Path(sweep)
     if not sweep.is_dir():
         raise EvaluationError(f"sweep folder {sweep} does not exist")
@@ -87,33 +114,11 @@ def run_suite(
         raise EvaluationError(f"no finished runs below {sweep} (a run's checkpoint must reach its last iteration)")
     done = skipped = 0
     for index, job in enumerate(jobs, 1):
-        if job.summary_path(settings).is_file():
+        settings = job.settings(evaluation)
+        if summary_path(settings).is_file():
             skipped += 1
             continue
         print(f"[{index}/{len(jobs)}] {job.run.name}: {job.shift or 'plain scene'}, adapt={job.adapt}", flush=True)
-        if evaluate_main(job.arguments(settings)) != 0:
-            raise EvaluationError(f"evaluation {job.arguments(settings)} failed (its message is above)")
+        evaluate(settings)
         done += 1
     return done, skipped
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    if not argv or argv[0].startswith("-") or "=" in argv[0]:
-        print(
-            f"usage: python -m ttt_mc.shift_suite SWEEP_FOLDER [shifts=all|first] [adapt=off,episodic] "
-            f"[evaluation setting=value ...]\n\n{__doc__}"
-        )
-        return 0 if argv and argv[0] in ("-h", "--help") else 2
-    os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is first imported
-    options = dict(argument.partition("=")[::2] for argument in argv[1:] if argument.split("=")[0] in SUITE_KEYS)
-    settings = [argument for argument in argv[1:] if argument.split("=")[0] not in SUITE_KEYS]
-    try:
-        done, skipped = run_suite(
-            argv[0], options.get("shifts", "all"), options.get("adapt", "off,episodic").split(","), settings
-        )
-    except (EvaluationError, ValueError, FileNotFoundError) as error:
-        print(f"ttt_mc.shift_suite: {error}", file=sys.stderr)
-        return 2
-    print(f"shift suite of {argv[0]}: {done} evaluations run, {skipped} already there")
-    return 0
