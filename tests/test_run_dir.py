@@ -15,6 +15,7 @@ from ttt_mc._paths import config_dir
 from ttt_mc.errors import ConfigError
 from ttt_mc.experiments.runner import skip_or_resume
 from ttt_mc.training import run_dir as run_dir_module
+from ttt_mc.training import train
 from ttt_mc.training.config import validate_config
 from ttt_mc.training.run_dir import MAY_DIFFER_ON_RESUME, PROGRESS_FILE, RunDir
 
@@ -69,6 +70,15 @@ def test_a_manual_resume_reads_the_checkpoint_only_to_train(saved_run, unpickled
     cfg = compose_command_line([f"resume={saved_run.root}", "scale.iterations=6"])
     validate_config(cfg)
     assert str(saved_run.checkpoint) not in unpickled, "the command line and its checks read the progress file"
+
+
+def test_a_resumed_run_unpickles_its_checkpoint_once(tmp_path, unpickled):
+    oracle = ["method=oracle", "ppo.epochs=1", "ppo.minibatches=2", "eval.every=0", "logger=none", "progress=false"]
+    train(composed(*oracle, "scale.iterations=1"), tmp_path)
+    cfg = compose_command_line([*TINY, *oracle, f"resume={tmp_path}"])  # what python -m ttt_mc resume= runs
+    validate_config(cfg)
+    assert len(train(cfg, tmp_path)) == 4
+    assert unpickled.count(str(RunDir(tmp_path).checkpoint)) == 1
 
 
 # A changed value for settings of every kind: speed (may differ), length, what the checkpoint holds, what the

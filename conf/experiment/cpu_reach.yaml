@@ -2,7 +2,7 @@
 # The CPU study: FrankaReach, MVP against TTT-MC, 3 seeds each (6 runs), on this machine's cores: at cpu_long's
 # shape (128 envs x 32 steps, 64 px), 250 iterations (1.02 M steps) make the grid about 3 hours on 2 cores.
 #   python -m ttt_mc -m +experiment=cpu_reach       # stop it any time; the same command continues it
-#   python -m ttt_mc.report runs/cpu_reach
+#   python -m ttt_mc.report sweep=runs/cpu_reach
 defaults:
   - override /scale: cpu_long   # STUDY SCALE (1/2): the preset of every run (envs, horizon, image size, workers)
 

@@ -1,7 +1,7 @@
 # @package _global_
 # Fig. 3 at the paper's scale (a GPU cluster): every PixMC task x the three methods x 3 seeds = 72 runs.
 #   python -m ttt_mc -m +experiment=paper_fig3 hydra/launcher=slurm
-#   python -m ttt_mc.report runs/paper_fig3
+#   python -m ttt_mc.report sweep=runs/paper_fig3
 # The paper's encoder is MVP's ViT-S (add encoder=vit_small encoder.checkpoint=/path/to/mae_pretrain_hoi_vit_small.pth).
 defaults:
   - override /scale: paper
