@@ -55,7 +55,7 @@ def test_summary_of_the_main_job_names_reached_expected_and_next():
     assert f"docs/results/{oracle.source}" in text
     assert f"python -m ttt_mc.evaluate run={RUN_DIR}" in text
     assert "python -m ttt_mc task=franka_reach method=ttt scale=cpu_long" in text
-    assert f"python -m ttt_mc.report {RUN_DIR.parent}" in text
+    assert f"python -m ttt_mc.report sweep={RUN_DIR.parent}" in text
 
 
 @pytest.mark.parametrize(

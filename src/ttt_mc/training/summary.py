@@ -15,6 +15,8 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from ttt_mc.training.run_dir import CURVES_FILE, METRICS_FILE
+
 FIGURES_FILE = Path(__file__).with_name("committed_figures.yaml")
 METHOD_ORDER = ("oracle", "mvp", "ttt")
 
@@ -60,7 +62,7 @@ def run_summary(rows: Sequence[Mapping], cfg: DictConfig, run_dir: str | Path) -
     task, method, preset = cfg.task.name, cfg.method.name, cfg.scale.name
     lines = [
         f"run folder: {run_dir}",
-        "  curves.png: success and return against env steps; metrics.csv: one row per iteration",
+        f"  {CURVES_FILE}: success and return against env steps; {METRICS_FILE}: one row per iteration",
     ]
     frames = int(rows[-1]["frames"]) if rows else 0
     if rows:
@@ -87,6 +89,6 @@ def run_summary(rows: Sequence[Mapping], cfg: DictConfig, run_dir: str | Path) -
         lines.append(f"  {command}    # 1.64 M steps, where the oracle reaches: about an hour")
     sweep = run_dir.parent
     lines.append(
-        f"  python -m ttt_mc.report {sweep} --out {sweep / 'report.md'}    # tables and figures of the runs there"
+        f"  python -m ttt_mc.report sweep={sweep} out={sweep / 'report.md'}    # tables and figures of the runs there"
     )
     return lines
