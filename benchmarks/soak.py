@@ -73,6 +73,7 @@ def config(overrides: list[str]):
 
 def soak(method: str, iterations: int, warmup: int) -> float:
     from ttt_mc.training import ppo
+    from ttt_mc.training.config import validate_config
     from ttt_mc.training.run_dir import RunDir
 
     samples: dict[int, int] = {}
@@ -90,7 +91,7 @@ def soak(method: str, iterations: int, warmup: int) -> float:
     cfg = config([*SOAK[method], f"scale.iterations={iterations}", f"scale.checkpoint_every={every}"])
     tic = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="ttt_mc_soak_") as run_dir:
-        ppo.train(cfg, run_dir)
+        ppo.train(validate_config(cfg), run_dir)
     seconds = time.perf_counter() - tic
     base, end = samples[warmup], samples[iterations]
     mib = 2**20
@@ -110,12 +111,13 @@ def soak(method: str, iterations: int, warmup: int) -> float:
 def one_iteration(scale: str) -> None:
     """Child process of ``--peak``: one iteration of ``scale`` with TTT on it; prints its peak RSS."""
     from ttt_mc.training import train
-    from ttt_mc.training.config import estimate_memory, validate_config
+    from ttt_mc.training.config import validate_config
+    from ttt_mc.training.memory import estimate_memory
 
     cfg = config([f"scale={scale}", "scale.iterations=1", "method=ttt", "method.ttt.every_k=1"])
     estimate = sum(estimate_memory(validate_config(cfg)).parts.values())
     with tempfile.TemporaryDirectory(prefix="ttt_mc_peak_") as run_dir:
-        train(cfg, run_dir)
+        train(validate_config(cfg), run_dir)
     own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
     workers = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     print(

@@ -40,7 +40,7 @@ from ttt_mc.models.mae import vit_size  # noqa: E402
 from ttt_mc.models.policy import FrozenFeatureExtractor, GaussianActorHead  # noqa: E402
 from ttt_mc.models.precision import cpu_has_fast_bf16  # noqa: E402
 from ttt_mc.training import ppo, train  # noqa: E402
-from ttt_mc.training.config import ttt_steps_per_round  # noqa: E402
+from ttt_mc.training.config import validate_config  # noqa: E402
 from ttt_mc.training.from_config import (  # noqa: E402
     env_from_config,
     loss_from_config,
@@ -113,7 +113,7 @@ def timed_run(cfg: DictConfig) -> tuple[list[dict], dict[str, float]]:
     """Train ``cfg`` with stage timers; returns the metric rows and seconds per iteration of each stage."""
     timers = StageTimers()
     with tempfile.TemporaryDirectory() as run_dir, timers.installed():
-        rows = train(cfg, run_dir)
+        rows = train(validate_config(cfg), run_dir)
     n = len(rows)
     loop = {key: sum(row[key] for row in rows) / n for key in ("collect_s", "update_s", "ttt_s")}
     in_update = ("loss", "gae", "next_features")
@@ -204,18 +204,7 @@ def ttt_round_alone(cfg: DictConfig, mae, pixels: torch.Tensor) -> float:
     frames = cfg.scale.num_envs * cfg.scale.horizon
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(frames))
     buffer.extend(TensorDict({"pixels": pixels[torch.randint(len(pixels), (frames,))]}, batch_size=[frames]))
-    ttt = cfg.method.ttt
-    hook = TTTHook(
-        mae,
-        buffer,
-        every_k=1,
-        steps=ttt_steps_per_round(ttt.steps, frames, ttt.batch_size),
-        batch_size=ttt.batch_size,
-        mask_ratio=ttt.mask_ratio,
-        optimizer=ttt.optimizer,
-        lr=ttt.lr,
-        autocast=cfg.autocast,
-    )
+    hook = TTTHook(mae, buffer, validate_config(cfg).ttt_settings(), autocast=cfg.autocast)
     return time_per_call(hook.adapt, 1)
 
 

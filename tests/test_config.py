@@ -19,8 +19,9 @@ from omegaconf import OmegaConf
 from ttt_mc._paths import config_dir
 from ttt_mc.errors import ConfigError
 from ttt_mc.models import build_mae
-from ttt_mc.training import config as config_module
-from ttt_mc.training.config import TrainConfig, estimate_memory, validate_config
+from ttt_mc.training import memory as memory_module
+from ttt_mc.training.config import TrainConfig, validate_config
+from ttt_mc.training.memory import estimate_memory
 
 TINY = [
     "method=ttt",
@@ -289,10 +290,10 @@ def test_memory_estimate_grows_with_the_pixel_buffer():
 
 def test_a_run_that_cannot_fit_is_refused_before_it_starts(monkeypatch):
     paper = composed("scale=paper", tiny=False)
-    monkeypatch.setattr(config_module, "available_memory", lambda device: 2**30)
+    monkeypatch.setattr(memory_module, "available_memory", lambda device: 2**30)
     with pytest.raises(ConfigError, match=r"scale.num_envs=256 x scale.horizon=32 at scale.image_size=224 needs"):
         validate_config(paper)
-    monkeypatch.setattr(config_module, "available_memory", lambda device: 2**40)
+    monkeypatch.setattr(memory_module, "available_memory", lambda device: 2**40)
     validate_config(paper)
     monkeypatch.undo()
     with pytest.raises(ConfigError, match=r"pixel buffers .* GiB.*expected at most .* GiB \(free now\)"):

@@ -18,6 +18,7 @@ from ttt_mc.envs import make_env
 from ttt_mc.envs.scripted import run_scripted_episode
 from ttt_mc.evaluation.cli import main, set_scene_options
 from ttt_mc.training import train
+from ttt_mc.training.config import validate_config
 
 QUICK = ["episodes=3", "num_envs=2", "task.env.episode_length=6", "gif.size=48"]
 
@@ -26,7 +27,7 @@ QUICK = ["episodes=3", "num_envs=2", "task.env.episode_length=6", "gif.size=48"]
 def trained_run(tmp_path_factory, tiny_reach_run):
     run = tmp_path_factory.mktemp("run")
     with initialize_config_dir(str(config_dir()), version_base=None):
-        train(compose("config", overrides=["method=ttt", *tiny_reach_run]), run)
+        train(validate_config(compose("config", overrides=["method=ttt", *tiny_reach_run])), run)
     return run
 
 

@@ -16,6 +16,7 @@ from ttt_mc.experiments.collect import collect
 from ttt_mc.experiments.report import write_report
 from ttt_mc.experiments.shift_suite import finished_runs, main, run_suite, suite_jobs
 from ttt_mc.training import train
+from ttt_mc.training.config import validate_config
 
 QUICK = ["episodes=2", "num_envs=2", "task.env.episode_length=4", "gif.enabled=false"]
 REACH_SUITE_FIRST = 1 + len(SHIFT_VALUES) + 2  # plain scene, one value per scene shift, goal colour, distractor
@@ -27,7 +28,7 @@ def sweep(tmp_path_factory, tiny_reach_run):
     with initialize_config_dir(str(config_dir()), version_base=None):
         for method, seed in (("mvp", 1), ("oracle", 0)):
             overrides = [f"method={method}", f"seed={seed}", *tiny_reach_run]
-            train(compose("config", overrides=overrides), root / f"method={method}")
+            train(validate_config(compose("config", overrides=overrides)), root / f"method={method}")
     shutil.copytree(root / "method=mvp", root / "unfinished")  # its checkpoint is at iteration 1 of 3
     config = OmegaConf.load(root / "unfinished" / "config.yaml")
     config.scale.iterations = 3

@@ -197,6 +197,7 @@ def test_training_stops_when_a_worker_dies_mid_run(tmp_path, monkeypatch):
     from ttt_mc._paths import config_dir
     from ttt_mc.envs.render import RenderPool
     from ttt_mc.training import train
+    from ttt_mc.training.config import validate_config
 
     pools, calls = [], []
     original = RenderPool.render
@@ -226,5 +227,5 @@ def test_training_stops_when_a_worker_dies_mid_run(tmp_path, monkeypatch):
         )
     before = {p.name for p in SHM.iterdir()}
     with pytest.raises(RenderWorkerError, match=r"render worker 0 \(pid \d+, envs 0\.\.1\) died"):
-        train(cfg, tmp_path)
+        train(validate_config(cfg), tmp_path)
     assert_cleaned_up(pools[0], before)

@@ -19,6 +19,7 @@ from hydra import compose, initialize_config_dir
 
 from ttt_mc._paths import config_dir
 from ttt_mc.training import train
+from ttt_mc.training.config import TrainConfig, validate_config
 from ttt_mc.training.metrics import TIMING_COLUMNS
 from ttt_mc.training.run_dir import RunDir
 
@@ -46,9 +47,9 @@ METHODS = {
 }
 
 
-def tiny_cfg(method: str, *overrides: str):
+def tiny_cfg(method: str, *overrides: str) -> TrainConfig:
     with initialize_config_dir(str(config_dir()), version_base=None):
-        return compose("config", overrides=[*TINY, *METHODS[method], *overrides])
+        return validate_config(compose("config", overrides=[*TINY, *METHODS[method], *overrides]))
 
 
 def curve(run_dir: Path) -> list[dict]:

@@ -16,6 +16,7 @@ from ttt_mc.envs import make_env
 from ttt_mc.envs import render as render_module
 from ttt_mc.errors import ConfigError
 from ttt_mc.training import builders, from_config, train
+from ttt_mc.training.config import validate_config
 
 
 def _forbidden(what: str):
@@ -45,7 +46,7 @@ def test_oracle_builds_no_renderer_and_no_encoder(tmp_path, monkeypatch):
                 "progress=false",
             ],
         )
-    rows = train(cfg, tmp_path)
+    rows = train(validate_config(cfg), tmp_path)
     assert rows[-1]["frames"] == 16
 
 

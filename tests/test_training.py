@@ -14,6 +14,7 @@ from ttt_mc.models import build_mae
 from ttt_mc.pretrain import warmup_decoder
 from ttt_mc.training import TrainingDiverged, builders, train
 from ttt_mc.training import ppo as ppo_module
+from ttt_mc.training.config import validate_config
 from ttt_mc.training.run_dir import RunDir
 
 TINY = [
@@ -54,7 +55,7 @@ def assert_same(a: dict, b: dict) -> None:
 
 
 def test_mvp_trains_the_policy_and_leaves_the_encoder_unchanged(tmp_path):
-    rows = train(tiny_cfg("mvp"), tmp_path)
+    rows = train(validate_config(tiny_cfg("mvp")), tmp_path)
     assert [row["iteration"] for row in rows] == [1, 2]
     assert rows[-1]["frames"] == 2 * 2 * 8
     state = RunDir(tmp_path).load_checkpoint()
@@ -65,7 +66,7 @@ def test_mvp_trains_the_policy_and_leaves_the_encoder_unchanged(tmp_path):
 
 def test_ttt_changes_the_encoder_and_not_the_decoder(tmp_path):
     cfg = tiny_cfg("ttt", "method.ttt.every_k=1", "method.ttt.steps=2", "method.ttt.batch_size=8")
-    rows = train(cfg, tmp_path)
+    rows = train(validate_config(cfg), tmp_path)
     assert all(row["ttt_loss"] != "" for row in rows)
     encoder, decoder = split_state(RunDir(tmp_path).load_checkpoint()["mae"])
     encoder0, decoder0 = split_state(builtin_mae().state_dict())
@@ -76,7 +77,7 @@ def test_ttt_changes_the_encoder_and_not_the_decoder(tmp_path):
 
 
 def test_oracle_needs_no_encoder_and_writes_a_run_folder(tmp_path):
-    rows = train(tiny_cfg("oracle"), tmp_path)
+    rows = train(validate_config(tiny_cfg("oracle")), tmp_path)
     run = RunDir(tmp_path)
     assert run.load_checkpoint()["mae"] is None
     assert {p.name for p in tmp_path.iterdir()} >= {"config.yaml", "metrics.csv", "checkpoint.pt", "curves.png"}
@@ -86,8 +87,8 @@ def test_oracle_needs_no_encoder_and_writes_a_run_folder(tmp_path):
 
 
 def test_resume_continues_where_the_run_stopped(tmp_path):
-    train(tiny_cfg("oracle"), tmp_path)
-    rows = train(tiny_cfg("oracle", f"resume={tmp_path}", "scale.iterations=3"), tmp_path)
+    train(validate_config(tiny_cfg("oracle")), tmp_path)
+    rows = train(validate_config(tiny_cfg("oracle", f"resume={tmp_path}", "scale.iterations=3")), tmp_path)
     assert [row["iteration"] for row in rows] == [1, 2, 3]
     assert [row["frames"] for row in rows] == [16, 32, 48]
     assert RunDir(tmp_path).load_checkpoint()["iteration"] == 3
@@ -105,7 +106,7 @@ def test_nan_loss_stops_and_keeps_the_last_good_checkpoint(tmp_path, monkeypatch
 
     monkeypatch.setattr(ppo_module, "normalize_advantage", poisoned)
     with pytest.raises(TrainingDiverged, match="iteration 2.*last good checkpoint"):
-        train(tiny_cfg("oracle"), tmp_path)
+        train(validate_config(tiny_cfg("oracle")), tmp_path)
     assert RunDir(tmp_path).load_checkpoint()["iteration"] == 1
 
 
@@ -122,7 +123,7 @@ def test_nan_loss_stops_and_keeps_the_last_good_checkpoint(tmp_path, monkeypatch
 )
 def test_bad_input_fails_before_work_starts(tmp_path, override, message):
     with pytest.raises(ConfigError, match=message):
-        train(tiny_cfg("ttt", override), tmp_path / "run")
+        train(validate_config(tiny_cfg("ttt", override)), tmp_path / "run")
     assert not (tmp_path / "run").exists(), "validated before the run folder is created"
 
 
@@ -145,7 +146,7 @@ def test_encoder_only_checkpoint_gets_a_decoder_warm_up_before_ttt(tmp_path, mon
         "ttt", f"encoder.checkpoint={path}", "method.ttt.decoder_warmup_steps=3", "method.ttt.decoder_warmup_frames=8"
     )
     with pytest.warns(UserWarning, match="warming up the MAE decoder.*has no decoder"):
-        train(cfg, tmp_path / "run")
+        train(validate_config(cfg), tmp_path / "run")
     assert seen["frames"].shape == (8, 3, 32, 32) and seen["frames"].dtype == torch.uint8
     assert len(seen["losses"]) == 3
     encoder_before, decoder_before = split_state(seen["before"])

@@ -13,6 +13,7 @@ from tensordict import TensorDict
 from ttt_mc._paths import config_dir
 from ttt_mc.training import train
 from ttt_mc.training.builders import build_env, build_policy
+from ttt_mc.training.config import TrainConfig, validate_config
 from ttt_mc.training.metrics import reward_term_means, unstable_resets
 from ttt_mc.training.ppo import evaluate_policy
 from ttt_mc.training.run_dir import curves_figure
@@ -29,9 +30,9 @@ TINY = [
 ]
 
 
-def tiny_cfg(*overrides: str):
+def tiny_cfg(*overrides: str) -> TrainConfig:
     with initialize_config_dir(str(config_dir()), version_base=None):
-        return compose("config", overrides=[*TINY, *overrides])
+        return validate_config(compose("config", overrides=[*TINY, *overrides]))
 
 
 def read_metrics(run_dir) -> list[dict]:

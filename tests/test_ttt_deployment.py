@@ -12,9 +12,13 @@ from ttt_mc._paths import config_dir
 from ttt_mc.envs import make_env
 from ttt_mc.evaluation import run_episodes
 from ttt_mc.training.from_config import mae_from_config, policy_from_config
-from ttt_mc.ttt.deployment import DeploymentTTT
+from ttt_mc.ttt import DeploymentTTT, TTTSettings
 
-SETTINGS = {"every": 2, "window": 8, "steps": 1, "batch_size": 4, "mask_ratio": 0.75, "optimizer": "sgd", "lr": 1e-2}
+SETTINGS = {
+    "every": 2,
+    "window": 8,
+    "settings": TTTSettings(steps=1, batch_size=4, mask_ratio=0.75, optimizer="sgd", lr=1e-2),
+}
 
 
 @pytest.fixture

@@ -104,6 +104,7 @@ def _report(error: UserError) -> None:
 @hydra.main(config_path=str(config_dir()), config_name="config", version_base=None)
 def train_app(cfg: DictConfig) -> None:
     from ttt_mc.training import TrainingInterrupted, train  # heavy imports after Hydra has parsed the command line
+    from ttt_mc.training.config import validate_config
 
     run_dir = HydraConfig.get().runtime.output_dir
     try:
@@ -113,7 +114,7 @@ def train_app(cfg: DictConfig) -> None:
             cfg = prepare_sweep_run(cfg, run_dir)
             if cfg is None:
                 return  # this run of the grid finished earlier
-        rows = train(cfg, run_dir)
+        rows = train(validate_config(cfg), run_dir)  # the typed config, read once
     except UserError as error:
         _report(error)
     except TrainingInterrupted as stopped:  # SIGINT/SIGTERM: checkpointed at the last finished iteration

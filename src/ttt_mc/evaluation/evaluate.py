@@ -17,12 +17,13 @@ from torchrl.envs import EnvBase
 
 from ttt_mc._io import atomic_write_bytes
 from ttt_mc.envs.factory import ENV_OPTIONS
+from ttt_mc.errors import ConfigError
 from ttt_mc.evaluation.episodes import ScriptedPolicy, run_episodes
 from ttt_mc.evaluation.recording import EpisodeRecorder
 from ttt_mc.models import MaskedAutoencoderViT
 from ttt_mc.training.config import resolve_device
 from ttt_mc.training.from_config import env_from_config, mae_from_config, policy_from_config
-from ttt_mc.ttt import DeploymentTTT
+from ttt_mc.ttt import DeploymentTTT, TTTSettings
 
 MODEL_KEYS = ("actor", "critic", "mae")
 
@@ -72,17 +73,23 @@ def deployment_adapter(settings: DictConfig, mae: MaskedAutoencoderViT | None, a
         return None
     if mae is None:
         raise ValueError(f"adapt={adapt.mode} needs a pixel policy with an encoder; this run's method has none")
+    try:
+        ttt = TTTSettings(
+            steps=adapt.steps,
+            batch_size=adapt.batch_size,
+            mask_ratio=adapt.mask_ratio,
+            optimizer=adapt.optimizer,
+            lr=adapt.lr,
+        )
+    except ConfigError as error:  # named as the command line spells it
+        raise ConfigError(f"adapt.{error}") from None
     return DeploymentTTT(
         mae,
         str(adapt.mode),
         settings.num_envs,
         every=adapt.every,
         window=adapt.window,
-        steps=adapt.steps,
-        batch_size=adapt.batch_size,
-        mask_ratio=adapt.mask_ratio,
-        optimizer=adapt.optimizer,
-        lr=adapt.lr,
+        settings=ttt,
         autocast=autocast,
         seed=settings.seed,
     )

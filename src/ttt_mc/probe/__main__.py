@@ -27,7 +27,7 @@ from ttt_mc.models import MaskedAutoencoderViT, build_mae
 from ttt_mc.probe.features import FEATURES, encoder_features, pixel_features
 from ttt_mc.probe.frames import ProbeFrames, collect_probe_frames
 from ttt_mc.probe.ridge import RidgeProbe, fit_ridge, r2_score
-from ttt_mc.ttt import TTTHook
+from ttt_mc.ttt import TTTHook, TTTSettings
 
 VALIDATION_ENV_FRACTION = 0.25  # the last quarter of the fitting envs choose the ridge penalty
 MIN_FRAMES = 8  # fewer selected frames than this in a split: no score
@@ -90,11 +90,7 @@ def adapted_copy(
     hook = TTTHook(
         adapted,
         buffer,
-        every_k=1,
-        steps=ttt.steps,
-        batch_size=ttt.batch_size,
-        lr=ttt.lr,
-        optimizer=ttt.optimizer,
+        TTTSettings(every_k=1, steps=ttt.steps, batch_size=ttt.batch_size, lr=ttt.lr, optimizer=ttt.optimizer),
         autocast=autocast,
     )
     for _ in range(ttt.rounds):

@@ -1,4 +1,4 @@
-"""Small builders with explicit arguments (TorchRL sota-implementations style): env, policy, loss, buffer, hook.
+"""Small builders with explicit arguments (TorchRL sota-implementations style): env, policy, loss, buffer.
 
 Keys written into every collected batch:
 ``image_feature`` (pixel methods: the encoder's pre-norm CLS token, or its patch tokens with
@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import torch
+from omegaconf import DictConfig
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
 from torchrl.collectors import Collector
@@ -36,15 +37,15 @@ from ttt_mc.models.policy import (
     ValueHead,
 )
 from ttt_mc.pretrain import warmup_decoder
-from ttt_mc.ttt import TTTHook
+from ttt_mc.training.config import TaskConfig
 
 
-def task_options(task_cfg: Mapping) -> dict:
+def task_options(task_cfg: TaskConfig | DictConfig) -> dict:
     """``make_env`` keywords of a task config: its scene options (``task.env``, null ones dropped) and its
-    ``reward_scales``."""
-    options = {key: value for key, value in (task_cfg.get("env") or {}).items() if value is not None}
-    if task_cfg.get("reward_scales") is not None:
-        options["reward_scales"] = dict(task_cfg["reward_scales"])
+    ``reward_scales`` (a saved run's config may lack either)."""
+    options = {key: value for key, value in (getattr(task_cfg, "env", None) or {}).items() if value is not None}
+    if getattr(task_cfg, "reward_scales", None) is not None:
+        options["reward_scales"] = dict(task_cfg.reward_scales)
     return options
 
 
@@ -237,25 +238,6 @@ def build_buffer(frames_per_batch: int, minibatches: int, device: torch.device) 
         storage=LazyTensorStorage(frames_per_batch, device=device),
         sampler=SamplerWithoutReplacement(shuffle=False),
         batch_size=frames_per_batch // minibatches,
-    )
-
-
-def build_ttt_hook(
-    mae: MaskedAutoencoderViT, buffer: TensorDictReplayBuffer, ttt: Mapping, *, steps: int, autocast: bool, seed: int
-) -> TTTHook:
-    """The TTT hook with the method's settings (``every_k``, ``batch_size``, ``mask_ratio``, ...) and ``steps``
-    per round (``config.ttt_steps_per_round`` resolves ``epoch``)."""
-    return TTTHook(
-        mae,
-        buffer,
-        every_k=ttt["every_k"],
-        steps=steps,
-        batch_size=ttt["batch_size"],
-        mask_ratio=ttt["mask_ratio"],
-        optimizer=ttt["optimizer"],
-        lr=ttt["lr"],
-        autocast=autocast,
-        seed=seed,
     )
 
 

@@ -1,7 +1,8 @@
 """A run's config read into the explicit arguments of the builders: the env, the MAE, the policy and the loss.
 
 Training (``ppo.build_training``), evaluation (``ttt_mc.evaluation``) and the benchmarks rebuild a run the same
-way through these functions, so a config key is mapped to a builder argument in one place only.
+way through these functions, so a config key is mapped to a builder argument in one place only. Training passes
+its typed :class:`TrainConfig`; evaluation still passes the run folder's saved config, read by attribute alike.
 """
 
 from __future__ import annotations
@@ -14,10 +15,12 @@ from torchrl.objectives.value import GAE
 
 from ttt_mc.models import CheckpointInfo, MaskedAutoencoderViT
 from ttt_mc.training.builders import PolicyModules, build_env, build_loss, build_mae_for, build_policy, task_options
-from ttt_mc.training.config import resolve_device
+from ttt_mc.training.config import TrainConfig, resolve_device
+
+RunConfig = TrainConfig | DictConfig
 
 
-def env_from_config(cfg: DictConfig, *, num_envs: int, seed: int) -> TransformedEnv:
+def env_from_config(cfg: RunConfig, *, num_envs: int, seed: int) -> TransformedEnv:
     """``cfg.task`` (scene options and reward scales included) at ``cfg.scale.image_size``, ``num_envs`` copies;
     pixels pinned for a policy on CUDA."""
     return build_env(
@@ -33,7 +36,7 @@ def env_from_config(cfg: DictConfig, *, num_envs: int, seed: int) -> Transformed
     )
 
 
-def mae_from_config(cfg: DictConfig, device: torch.device) -> tuple[MaskedAutoencoderViT | None, CheckpointInfo | None]:
+def mae_from_config(cfg: RunConfig, device: torch.device) -> tuple[MaskedAutoencoderViT | None, CheckpointInfo | None]:
     """The run's encoder-decoder on ``device`` and what its checkpoint held; (None, None) for the oracle."""
     if not cfg.method.pixels:
         return None, None
@@ -42,7 +45,7 @@ def mae_from_config(cfg: DictConfig, device: torch.device) -> tuple[MaskedAutoen
 
 
 def policy_from_config(
-    cfg: DictConfig, env: EnvBase, mae: MaskedAutoencoderViT | None, device: torch.device
+    cfg: RunConfig, env: EnvBase, mae: MaskedAutoencoderViT | None, device: torch.device
 ) -> PolicyModules:
     """The actor-critic of ``cfg.ppo`` over ``env``'s observations (through ``mae.encoder`` for pixels)."""
     ppo = cfg.ppo
@@ -55,11 +58,11 @@ def policy_from_config(
         autocast=cfg.autocast,
         device=device,
         shared_embedding=ppo.shared_embedding,
-        image_feature=ppo.get("image_feature", "cls"),  # runs saved before the setting existed read the cls token
+        image_feature=getattr(ppo, "image_feature", "cls"),  # runs saved before the setting existed read the cls token
     )
 
 
-def loss_from_config(cfg: DictConfig, policy: PolicyModules) -> tuple[ClipPPOLoss, GAE]:
+def loss_from_config(cfg: RunConfig, policy: PolicyModules) -> tuple[ClipPPOLoss, GAE]:
     """ClipPPOLoss and GAE with ``cfg.ppo``'s settings."""
     ppo = cfg.ppo
     return build_loss(

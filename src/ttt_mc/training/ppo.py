@@ -19,7 +19,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
 from torchrl._utils import timeit
@@ -37,16 +36,9 @@ from ttt_mc.training.builders import (
     build_buffer,
     build_collector,
     build_logger,
-    build_ttt_hook,
     warm_up_decoder_if_missing,
 )
-from ttt_mc.training.config import (
-    resolve_device,
-    set_torch_threads,
-    total_iterations,
-    ttt_steps_per_round,
-    validate_config,
-)
+from ttt_mc.training.config import TrainConfig, resolve_device, set_torch_threads, total_iterations
 from ttt_mc.training.from_config import env_from_config, loss_from_config, mae_from_config, policy_from_config
 from ttt_mc.training.interrupt import StopOnSignal, TrainingInterrupted
 from ttt_mc.training.metrics import iteration_row, log_row, progress_postfix
@@ -190,30 +182,24 @@ class Training:
             self.eval_env.close()
 
 
-def build_training(cfg: DictConfig, device: torch.device, *, fresh: bool) -> Training:
+def build_training(cfg: TrainConfig, device: torch.device, *, fresh: bool) -> Training:
     """The config read once, into the explicit arguments of the builders; models first, so a bad encoder name
     or checkpoint fails before any environment starts. ``fresh``: a new run (decoder warm-up if needed)."""
-    ppo, ttt_cfg, pixels = cfg.ppo, cfg.method.ttt, cfg.method.pixels
-    use_ttt = ttt_cfg is not None and ttt_cfg.enabled
+    ppo, ttt, pixels = cfg.ppo, cfg.ttt_settings(), cfg.method.pixels
     mae, mae_info = mae_from_config(cfg, device)
 
     def env_for(num_envs: int, seed: int) -> TransformedEnv:
         return env_from_config(cfg, num_envs=num_envs, seed=seed)
 
     env = env_for(cfg.scale.num_envs, cfg.seed)
-    if use_ttt and fresh:
+    if ttt is not None and fresh:
         warm_up_decoder_if_missing(
-            mae,
-            mae_info,
-            env,
-            frames=ttt_cfg.decoder_warmup_frames,
-            steps=ttt_cfg.decoder_warmup_steps,
-            autocast=cfg.autocast,
+            mae, mae_info, env, frames=ttt.decoder_warmup_frames, steps=ttt.decoder_warmup_steps, autocast=cfg.autocast
         )
     policy = policy_from_config(cfg, env, mae, device)
     loss_module, gae = loss_from_config(cfg, policy)
     lr0 = cfg.task.lr_pixels if pixels else cfg.task.lr_state
-    frames_per_batch = cfg.scale.num_envs * cfg.scale.horizon
+    frames_per_batch = cfg.scale.frames_per_batch
     buffer = build_buffer(frames_per_batch, ppo.minibatches, device)
     eval_env = (
         env_for(min(cfg.eval.episodes, cfg.scale.num_envs), cfg.seed + EVAL_SEED_OFFSET) if cfg.eval.every else None
@@ -229,21 +215,12 @@ def build_training(cfg: DictConfig, device: torch.device, *, fresh: bool) -> Tra
         optimizer=torch.optim.Adam(loss_module.parameters(), lr=lr0, fused=True),  # one kernel, not one per tensor
         lr0=lr0,
         buffer=buffer,
-        ttt=build_ttt_hook(
-            mae,
-            buffer,
-            ttt_cfg,
-            steps=ttt_steps_per_round(ttt_cfg.steps, frames_per_batch, ttt_cfg.batch_size),
-            autocast=cfg.autocast,
-            seed=cfg.seed,
-        )
-        if use_ttt
-        else None,
+        ttt=None if ttt is None else TTTHook(mae, buffer, ttt, autocast=cfg.autocast, seed=cfg.seed),
         collector=build_collector(env, policy.rollout_policy, frames_per_batch=frames_per_batch, device=device),
     )
 
 
-def train_iteration(t: Training, cfg: DictConfig, state: TrainState, batches: Iterator, iterations: int) -> dict:
+def train_iteration(t: Training, cfg: TrainConfig, state: TrainState, batches: Iterator, iterations: int) -> dict:
     """Collect, update, adapt (TTT), maybe evaluate: one iteration; returns its metrics row."""
     ppo = cfg.ppo
 
@@ -296,19 +273,20 @@ def train_iteration(t: Training, cfg: DictConfig, state: TrainState, batches: It
     )
 
 
-def train(cfg: DictConfig, run_dir: str | Path) -> list[dict]:
+def train(cfg: TrainConfig, run_dir: str | Path) -> list[dict]:
     """Train ``cfg.method`` on ``cfg.task``; write config, metrics, checkpoints and curves into ``run_dir``.
 
-    ``cfg.resume``: continue the run whose checkpoint is in ``run_dir``, exactly where it stopped. SIGINT or
-    SIGTERM stop after the iteration in progress, checkpoint it and raise :class:`TrainingInterrupted`.
+    ``cfg`` is the typed config that :func:`~ttt_mc.training.config.validate_config` reads from a composed Hydra
+    config (the command line does so before a run folder exists). ``cfg.resume``: continue the run whose
+    checkpoint is in ``run_dir``, exactly where it stopped. SIGINT or SIGTERM stop after the iteration in
+    progress, checkpoint it and raise :class:`TrainingInterrupted`.
     """
-    validate_config(cfg)
     run, device, iterations = RunDir(run_dir), resolve_device(cfg.device), total_iterations(cfg)
     saved = run.load_checkpoint() if cfg.resume else None
     set_torch_threads(cfg.scale.threads, pixels=cfg.method.pixels, num_workers=cfg.scale.num_workers)
     seed_everything(cfg.seed)
     t = build_training(cfg, device, fresh=saved is None)
-    frames_per_batch = cfg.scale.num_envs * cfg.scale.horizon
+    frames_per_batch = cfg.scale.frames_per_batch
     progress = tqdm(total=iterations * frames_per_batch, unit="frames", disable=not cfg.progress)
     progress.set_description(f"{cfg.task.name}/{cfg.method.name}")
     logger = None

@@ -22,7 +22,7 @@ from ttt_mc.models import build_mae
 from ttt_mc.pretrain.data import center_crops, load_image_pool
 from ttt_mc.pretrain.reconstruction import masked_loss, reconstruction_grid
 from ttt_mc.training.builders import random_action_frames
-from ttt_mc.ttt import TTTHook
+from ttt_mc.ttt import TTTHook, TTTSettings
 
 GRID_ROWS = 4
 
@@ -61,7 +61,8 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
 
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(len(train_frames)))
     buffer.extend(TensorDict({"pixels": train_frames}, [len(train_frames)]))
-    hook = TTTHook(mae, buffer, every_k=1, steps=args.steps, batch_size=64, lr=args.lr, optimizer=args.optimizer)
+    settings = TTTSettings(every_k=1, steps=args.steps, batch_size=64, lr=args.lr, optimizer=args.optimizer)
+    hook = TTTHook(mae, buffer, settings)
     for _ in range(args.rounds):
         hook()
     losses["task_loss_after_ttt"] = masked_loss(mae, heldout)

@@ -3,5 +3,14 @@
 from ttt_mc.ttt.adaptation import EncoderAdaptation, make_ttt_optimizer
 from ttt_mc.ttt.deployment import ADAPT_MODES, DeploymentTTT
 from ttt_mc.ttt.hook import TTTHook
+from ttt_mc.ttt.settings import OPTIMIZERS, TTTSettings
 
-__all__ = ["ADAPT_MODES", "DeploymentTTT", "EncoderAdaptation", "TTTHook", "make_ttt_optimizer"]
+__all__ = [
+    "ADAPT_MODES",
+    "OPTIMIZERS",
+    "DeploymentTTT",
+    "EncoderAdaptation",
+    "TTTHook",
+    "TTTSettings",
+    "make_ttt_optimizer",
+]

@@ -15,8 +15,7 @@ from torch import nn
 
 from ttt_mc.models.mae import MaskedAutoencoderViT, normalize_pixels
 from ttt_mc.models.precision import encoder_autocast
-
-OPTIMIZERS = ("sgd", "adam", "adamw")
+from ttt_mc.ttt.settings import OPTIMIZERS, TTTSettings
 
 
 def make_ttt_optimizer(name: str, parameters, lr: float) -> torch.optim.Optimizer:
@@ -45,7 +44,7 @@ def frozen(parameters: Iterable[nn.Parameter]) -> Iterator[None]:
 
 
 class EncoderAdaptation:
-    """``steps`` masked-reconstruction steps per :meth:`adapt`, on random batches of a pool of frames.
+    """``settings.steps`` masked-reconstruction steps per :meth:`adapt`, on random batches of a pool of frames.
 
     Only the encoder is in the optimizer. The decoder and mask token are frozen while it adapts (not before:
     a decoder warm-up may still train them after this object is built). One generator, seeded by ``seed``,
@@ -53,28 +52,9 @@ class EncoderAdaptation:
     """
 
     def __init__(
-        self,
-        mae: MaskedAutoencoderViT,
-        *,
-        steps: int,
-        batch_size: int,
-        mask_ratio: float,
-        optimizer: str,
-        lr: float,
-        autocast: bool = True,
-        seed: int = 0,
+        self, mae: MaskedAutoencoderViT, settings: TTTSettings, *, autocast: bool = True, seed: int = 0
     ) -> None:
-        for name, value in (("steps", steps), ("batch_size", batch_size)):
-            if int(value) <= 0:
-                raise ValueError(f"TTT {name} must be a positive integer, got {value!r}")
-        if not 0.0 < mask_ratio < 1.0:
-            raise ValueError(f"TTT mask_ratio must be in (0, 1), got {mask_ratio!r}")
-        if lr <= 0:
-            raise ValueError(f"TTT lr must be positive, got {lr!r}")
-        self.mae = mae
-        self.steps, self.batch_size, self.mask_ratio = int(steps), int(batch_size), float(mask_ratio)
-        self.optimizer_name, self.lr = optimizer, float(lr)
-        self.autocast = autocast
+        self.mae, self.settings, self.autocast = mae, settings, autocast
         self.optimizer = self.new_optimizer()
         self.generator = torch.Generator().manual_seed(int(seed))
         self.updates = 0
@@ -82,31 +62,31 @@ class EncoderAdaptation:
     def new_optimizer(self) -> torch.optim.Optimizer:
         """A fresh optimizer (no momentum) over the trainable encoder parameters."""
         trainable = [p for p in self.mae.encoder.parameters() if p.requires_grad]
-        return make_ttt_optimizer(self.optimizer_name, trainable, self.lr)
+        return make_ttt_optimizer(self.settings.optimizer, trainable, self.settings.lr)
 
     def reset_optimizer(self) -> None:
         self.optimizer = self.new_optimizer()
 
     def adapt(self, read_frames: Callable[[torch.Tensor], torch.Tensor], pool_size: int) -> float:
-        """``steps`` gradient steps, each on ``read_frames(index)`` (uint8 (B, 3, H, W)) for a random index batch
-        into a pool of ``pool_size`` frames; returns the mean loss."""
+        """``settings.steps`` gradient steps, each on ``read_frames(index)`` (uint8 (B, 3, H, W)) for a random
+        index batch into a pool of ``pool_size`` frames; returns the mean loss."""
         if pool_size <= 0:
             raise RuntimeError("TTT: no frames to adapt on (the pool is empty)")
         was_training = self.mae.training
         self.mae.train()
         try:
             with frozen(self.mae.decoder_parameters()), torch.enable_grad():
-                losses = [self._step(read_frames, pool_size) for _ in range(self.steps)]
+                losses = [self._step(read_frames, pool_size) for _ in range(self.settings.steps)]
         finally:
             self.mae.train(was_training)
         self.updates += 1
-        return sum(losses) / self.steps
+        return sum(losses) / len(losses)
 
     def _step(self, read_frames: Callable[[torch.Tensor], torch.Tensor], pool_size: int) -> float:
-        index = torch.randint(pool_size, (min(self.batch_size, pool_size),), generator=self.generator)
+        index = torch.randint(pool_size, (min(self.settings.batch_size, pool_size),), generator=self.generator)
         images = normalize_pixels(read_frames(index))
         with encoder_autocast(images.device, enabled=self.autocast):
-            loss, _, _ = self.mae(images, mask_ratio=self.mask_ratio, generator=self.generator)
+            loss, _, _ = self.mae(images, mask_ratio=self.settings.mask_ratio, generator=self.generator)
         if not torch.isfinite(loss):
             raise FloatingPointError(f"TTT reconstruction loss is {loss.item()} at update {self.updates}")
         self.optimizer.zero_grad(set_to_none=True)

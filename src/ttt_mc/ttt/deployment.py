@@ -1,6 +1,6 @@
 """Deployment-time TTT: the encoder keeps learning by masked reconstruction on the frames seen while acting.
 
-Every ``every`` env steps, :class:`~ttt_mc.ttt.adaptation.EncoderAdaptation` takes its steps on the last
+Every ``every`` env steps, :class:`~ttt_mc.ttt.adaptation.EncoderAdaptation` takes its ``settings.steps`` on the last
 ``window`` frames (of all envs of the batch, newest last). The policy heads never change: only encoder
 parameters are in the optimizer, and the policy's image projector holds its own copy of the final norm.
 
@@ -26,6 +26,7 @@ from tensordict import TensorDictBase
 
 from ttt_mc.models.mae import MaskedAutoencoderViT
 from ttt_mc.ttt.adaptation import EncoderAdaptation
+from ttt_mc.ttt.settings import TTTSettings
 
 ADAPT_MODES = ("off", "episodic", "online")
 
@@ -41,11 +42,7 @@ class DeploymentTTT:
         *,
         every: int,
         window: int,
-        steps: int,
-        batch_size: int,
-        mask_ratio: float,
-        optimizer: str,
-        lr: float,
+        settings: TTTSettings,
         autocast: bool = True,
         seed: int = 0,
         pixel_key: str = "pixels",
@@ -55,16 +52,7 @@ class DeploymentTTT:
         for name, value in (("every", every), ("window", window), ("num_envs", num_envs)):
             if not isinstance(value, int) or value <= 0:
                 raise ValueError(f"adapt.{name} must be a positive int, got {value!r}")
-        self.adaptation = EncoderAdaptation(
-            mae,
-            steps=steps,
-            batch_size=batch_size,
-            mask_ratio=mask_ratio,
-            optimizer=optimizer,
-            lr=lr,
-            autocast=autocast,
-            seed=seed,
-        )
+        self.adaptation = EncoderAdaptation(mae, settings, autocast=autocast, seed=seed)
         self.mae, self.mode, self.num_envs = mae, mode, num_envs
         self.every, self.pixel_key = every, pixel_key
         self.trained_encoder = copy.deepcopy(mae.encoder.state_dict())

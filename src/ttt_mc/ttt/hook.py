@@ -3,7 +3,7 @@
 It follows TorchRL's ``TrainerHookBase`` contract, so it can be registered on a ``torchrl.trainers.Trainer``
 (``hook.register(trainer)``) or called by hand from any loop (``hook()`` once per policy iteration, after the PPO
 update). It reads uint8 images from the ``pixels`` key of the replay buffer that holds the batch just collected.
-The defaults are those of ``conf/method/ttt.yaml``.
+Its settings are one :class:`~ttt_mc.ttt.TTTSettings`; the defaults are those of ``conf/method/ttt.yaml``.
 """
 
 from __future__ import annotations
@@ -15,10 +15,13 @@ from torchrl.trainers import TrainerHookBase
 
 from ttt_mc.models.mae import MaskedAutoencoderViT
 from ttt_mc.ttt.adaptation import EncoderAdaptation
+from ttt_mc.ttt.settings import TTTSettings
+
+DEFAULT_SETTINGS = TTTSettings()  # conf/method/ttt.yaml's, with its steps: epoch at the CPU preset (16)
 
 
 class TTTHook(TrainerHookBase):
-    """Test-time training of ``mae.encoder`` on the replay buffer's pixels, every ``every_k`` iterations.
+    """Test-time training of ``mae.encoder`` on the replay buffer's pixels, every ``settings.every_k`` iterations.
 
     Only the encoder is in the optimizer; the decoder and mask token are frozen while it adapts
     (:class:`~ttt_mc.ttt.adaptation.EncoderAdaptation`). The encoder object is the one the rollout policy uses,
@@ -30,33 +33,17 @@ class TTTHook(TrainerHookBase):
         self,
         mae: MaskedAutoencoderViT,
         replay_buffer: ReplayBuffer,
+        settings: TTTSettings = DEFAULT_SETTINGS,
         *,
-        every_k: int = 20,
-        steps: int = 16,
-        batch_size: int = 64,
-        mask_ratio: float = 0.75,
-        optimizer: str = "sgd",
-        lr: float = 1e-3,
         seed: int = 0,
         pixel_key: str = "pixels",
         autocast: bool = True,
         on_update: Callable[[], object] | None = None,
     ) -> None:
-        if int(every_k) <= 0:
-            raise ValueError(f"TTT every_k must be a positive integer, got {every_k!r}")
-        self.adaptation = EncoderAdaptation(
-            mae,
-            steps=steps,
-            batch_size=batch_size,
-            mask_ratio=mask_ratio,
-            optimizer=optimizer,
-            lr=lr,
-            autocast=autocast,
-            seed=seed,
-        )
+        self.adaptation = EncoderAdaptation(mae, settings, autocast=autocast, seed=seed)
         self.mae = mae
         self.replay_buffer = replay_buffer
-        self.every_k = int(every_k)
+        self.settings = settings
         self.pixel_key = pixel_key
         self.on_update = on_update
         self.iteration = 0
@@ -75,9 +62,9 @@ class TTTHook(TrainerHookBase):
         return self.adaptation.updates
 
     def __call__(self) -> None:
-        """Count one policy iteration; adapt the encoder on every ``every_k``-th."""
+        """Count one policy iteration; adapt the encoder on every ``settings.every_k``-th."""
         self.iteration += 1
-        if self.iteration % self.every_k == 0:
+        if self.iteration % self.settings.every_k == 0:
             self.last_loss = self.adapt()
             if self.on_update is not None:
                 self.on_update()
