@@ -283,9 +283,25 @@ def test_memory_estimate_grows_with_the_pixel_buffer():
     cpu, paper = (validate_config(composed(f"scale={name}", tiny=False)) for name in ("cpu", "paper"))
     small, large = estimate_memory(cpu), estimate_memory(paper)
     frames = paper.scale.num_envs * paper.scale.horizon
-    assert large.parts["pixel buffers"] == 3 * frames * 3 * 224 * 224
+    assert large.parts["pixel buffers"] == 6 * frames * 3 * 224 * 224  # as many copies as the loop holds at its peak
     assert large.parts["ViT activations"] > small.parts["ViT activations"] > 0
     assert "pixel buffers" not in estimate_memory(validate_config(composed("method=oracle"))).parts
+
+
+@pytest.mark.parametrize(("encoder", "image_size"), [("vit_tiny", 64), ("vit_tiny", 224), ("vit_small", 32)])
+def test_the_parameter_count_built_on_meta_is_the_real_models(encoder, image_size):
+    real = build_mae(encoder, img_size=image_size)
+    assert memory_module.mae_parameter_count(encoder, image_size) == sum(p.numel() for p in real.parameters())
+
+
+def test_the_paper_estimate_covers_the_measured_peak(monkeypatch):
+    """``benchmarks/soak.py --peak`` on a 2-core machine, ``scale=paper`` with a TTT round: 8,193 MiB in the main
+    process and 1,328 MiB per render worker, 10,849 MiB with two workers (the estimate said 7,396)."""
+    monkeypatch.setattr(memory_module, "available_cores", lambda: 2)
+    paper = validate_config(composed("scale=paper", "method=ttt", "method.ttt.every_k=1", tiny=False))
+    estimate = estimate_memory(paper)
+    assert sum(estimate.parts.values()) >= (8193 + 2 * 1328) * 2**20
+    assert estimate.parts["render workers"] > 4 * memory_module.RENDER_WORKER_BYTES, "training and evaluation envs"
 
 
 def test_a_run_that_cannot_fit_is_refused_before_it_starts(monkeypatch):

@@ -132,7 +132,7 @@ def test_resume_errors_name_the_file_and_problem(tmp_path):
 
 @pytest.mark.parametrize("field", ["steps", "batch_size", "checkpoint_every", "log_every"])
 def test_non_positive_counts_are_rejected(field):
-    with pytest.raises(ValueError, match=f"{field} must be a positive integer, got 0"):
+    with pytest.raises(ValueError, match=f"{field}=0: expected a positive integer"):
         settings(**{field: 0})
 
 

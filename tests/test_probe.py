@@ -14,8 +14,9 @@ from ttt_mc.envs.camera import project_to_image
 from ttt_mc.envs.sim import load_render_state
 from ttt_mc.models import build_mae
 from ttt_mc.probe import collect_probe_frames, fit_ridge, r2_score
-from ttt_mc.probe.__main__ import run
+from ttt_mc.probe.__main__ import ProbeConfig, run
 from ttt_mc.probe.features import encoder_features, pixel_features
+from ttt_mc.typed_config import typed_config
 
 
 def planted(n, dim=40, targets=2, seed=0):
@@ -121,7 +122,7 @@ def test_probe_cli_prints_a_row_per_encoder_and_feature(capsys):
                 "ttt.batch_size=8",
             ],
         )
-    table = run(cfg)
+    table = run(typed_config(ProbeConfig, cfg))
     assert [key[1] for key in table] == ["cls", "mean_patch", "patch_grid"] * 3 + ["16x16 mean"]
     assert all(0.0 <= s.in_view_accuracy <= 1.0 and math.isfinite(s.task_state_r2) for s in table.values())
     out = capsys.readouterr().out

@@ -11,7 +11,6 @@ leaves nothing behind; it is reported as one ``error:`` line on stderr with exit
 
 from __future__ import annotations
 
-import os
 import sys
 
 import hydra
@@ -23,10 +22,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from ttt_mc._openmp import bound_openmp_spin
 from ttt_mc._paths import config_dir
-from ttt_mc.errors import ConfigError, UserError
+from ttt_mc.errors import ConfigError, UserError, exit_on
 from ttt_mc.experiments.runner import prepare_sweep_run  # also registers the sweep resolvers
 
-USER_ERROR_STATUS = 2
 RUN_GROUPS = ("task", "method", "encoder")  # a resumed run keeps its saved choice of these, whole
 
 
@@ -94,13 +92,6 @@ def check_command_line(arguments: list[str]) -> None:
     validate_config(compose_command_line(arguments))
 
 
-def _report(error: UserError) -> None:
-    if os.environ.get("HYDRA_FULL_ERROR") == "1":
-        raise error
-    print(f"error: {error}", file=sys.stderr)
-    sys.exit(USER_ERROR_STATUS)
-
-
 @hydra.main(config_path=str(config_dir()), config_name="config", version_base=None)
 def train_app(cfg: DictConfig) -> None:
     from ttt_mc.training import TrainingInterrupted, train  # heavy imports after Hydra has parsed the command line
@@ -116,7 +107,7 @@ def train_app(cfg: DictConfig) -> None:
                 return  # this run of the grid finished earlier
         rows = train(validate_config(cfg), run_dir)  # the typed config, read once
     except UserError as error:
-        _report(error)
+        exit_on(error)
     except TrainingInterrupted as stopped:  # SIGINT/SIGTERM: checkpointed at the last finished iteration
         print(stopped, file=sys.stderr)
         sys.exit(stopped.exit_code)
@@ -135,7 +126,7 @@ def main() -> None:
     try:
         check_command_line(sys.argv[1:])
     except UserError as error:
-        _report(error)
+        exit_on(error)
     train_app()
 
 

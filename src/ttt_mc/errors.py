@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import os
+import sys
+from typing import NoReturn
+
+USER_ERROR_STATUS = 2
+
 
 class UserError(ValueError):
     """Input the user can fix (a config value, a file, a run folder); the message names it and what was expected."""
@@ -9,3 +15,12 @@ class UserError(ValueError):
 
 class ConfigError(UserError):
     """A config value that is missing, of the wrong type, out of range, or that does not fit the others."""
+
+
+def exit_on(error: UserError) -> NoReturn:
+    """A command line's end on bad input: one ``error:`` line on stderr, exit status 2 (``HYDRA_FULL_ERROR=1``:
+    the traceback instead)."""
+    if os.environ.get("HYDRA_FULL_ERROR") == "1":
+        raise error
+    print(f"error: {error}", file=sys.stderr)
+    sys.exit(USER_ERROR_STATUS)

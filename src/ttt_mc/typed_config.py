@@ -94,20 +94,22 @@ def typed_config(schema: type[Schema], cfg: DictConfig | Mapping) -> Schema:
     changed = _changed_leaf(given, OmegaConf.to_container(merged), "")
     if changed is not None:
         raise _bad_value(schema, given, changed)
-    config = OmegaConf.to_object(merged)
-    check_rules(config)
-    return config
+    check_rules(schema, merged)  # before the dataclasses are built: their own checks then pass
+    return OmegaConf.to_object(merged)
 
 
-def check_rules(config: object, prefix: str = "") -> None:
-    """Every field of the dataclass instance ``config`` (nested ones included) meets its :class:`Rule`."""
-    for spec in dataclasses.fields(config):
-        key, value = f"{prefix}{spec.name}", getattr(config, spec.name)
+def check_rules(schema: type, values: object, prefix: str = "") -> None:
+    """Every field of the dataclass ``schema`` in ``values`` (an instance, or its DictConfig before one is built)
+    meets its :class:`Rule`, nested groups included."""
+    hints = typing.get_type_hints(schema)
+    for spec in dataclasses.fields(schema):
+        key, value = f"{prefix}{spec.name}", getattr(values, spec.name)
         rule = spec.metadata.get("rule")
         if value is not None and rule is not None and not rule.accepts(value):
             raise ConfigError(f"{key}={value!r}: expected {rule.expected}")
-        if dataclasses.is_dataclass(value):
-            check_rules(value, f"{key}.")
+        inner = _optional_part(hints[spec.name])[0]
+        if value is not None and dataclasses.is_dataclass(inner):
+            check_rules(inner, value, f"{key}.")
 
 
 def plain_config(cfg: DictConfig | Mapping) -> dict:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import hydra
@@ -10,18 +11,50 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from ttt_mc._paths import config_dir
+from ttt_mc.errors import ConfigError, exit_on
 from ttt_mc.models import build_mae_with_info, save_mae_checkpoint
 from ttt_mc.pretrain.data import heldout_crops, load_image_pool
 from ttt_mc.pretrain.train import PretrainSettings, pretrain
+from ttt_mc.training.config import EncoderConfig
+from ttt_mc.typed_config import count, one_of, typed_config
 
 EXPORT_DTYPES = {"float32": torch.float32, "float16": torch.float16, "bfloat16": torch.bfloat16}
 
 
-def run(cfg: DictConfig, out_dir: Path) -> None:
-    """Validate the inputs, then pre-train and report; callable without Hydra (tests, notebooks)."""
-    settings = PretrainSettings(**OmegaConf.to_container(cfg.train, resolve=True))
-    if cfg.export_dtype not in EXPORT_DTYPES:
-        raise ValueError(f"export_dtype must be one of {sorted(EXPORT_DTYPES)}, got {cfg.export_dtype!r}")
+@dataclass(kw_only=True)
+class PretrainEncoderConfig(EncoderConfig):
+    """``encoder``: the ViT size, its starting checkpoint and the pre-training resolution."""
+
+    img_size: int = count()
+
+
+@dataclass(kw_only=True)
+class DataConfig:
+    """``data``: the image folder (null: the bundled photographs) and foolbox's ImageNet samples."""
+
+    folder: str | None
+    imagenet_samples: bool
+
+
+@dataclass(kw_only=True)
+class PretrainConfig:
+    """``conf/pretrain.yaml``: one pre-training run."""
+
+    encoder: PretrainEncoderConfig
+    data: DataConfig
+    train: PretrainSettings
+    heldout_crops: int = count(minimum=0)
+    out_dir: str | None
+    resume: str | None
+    export: str | None
+    export_dtype: str = one_of(list(EXPORT_DTYPES))
+    threads: int | None = count()
+    device: str
+
+
+def run(cfg: PretrainConfig, out_dir: Path) -> None:
+    """Pre-train and report; callable without Hydra (tests, notebooks: ``typed_config(PretrainConfig, cfg)``)."""
+    settings = cfg.train
     if cfg.threads is not None:
         torch.set_num_threads(int(cfg.threads))
     enc = cfg.encoder
@@ -32,7 +65,7 @@ def run(cfg: DictConfig, out_dir: Path) -> None:
     mae = mae.to(cfg.device)
     if info is not None:
         print(f"initialised from {info.path} ({info.format} format, decoder: {info.has_decoder})")
-    config = OmegaConf.to_container(cfg, resolve=True)
+    config = OmegaConf.to_container(OmegaConf.structured(cfg))
     result = pretrain(mae, pool, settings, out_dir, resume=cfg.resume, extra={"config": config}, heldout=heldout)
     if result.losses:
         print(f"loss: first step {result.losses[0]:.4f}, last step {result.losses[-1]:.4f}")
@@ -46,8 +79,12 @@ def run(cfg: DictConfig, out_dir: Path) -> None:
 
 @hydra.main(config_path=str(config_dir()), config_name="pretrain", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    out_dir = Path(cfg.out_dir) if cfg.out_dir is not None else Path(HydraConfig.get().runtime.output_dir)
-    run(cfg, out_dir)
+    try:
+        config = typed_config(PretrainConfig, cfg)
+    except ConfigError as error:
+        exit_on(error)
+    out_dir = Path(config.out_dir) if config.out_dir is not None else Path(HydraConfig.get().runtime.output_dir)
+    run(config, out_dir)
 
 
 if __name__ == "__main__":

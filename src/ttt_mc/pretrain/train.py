@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from itertools import pairwise
 from pathlib import Path
@@ -27,54 +28,53 @@ from ttt_mc.models.checkpoints import CheckpointError, load_checkpoint, read_che
 from ttt_mc.models.mae import sincos_pos_embed
 from ttt_mc.pretrain.data import CROP_RATIO, CROP_SCALE, ImagePool, sample_batch
 from ttt_mc.pretrain.reconstruction import masked_loss
+from ttt_mc.typed_config import check_rules, count, setting, unit_interval
 
 LR_REFERENCE_BATCH = 256
 NO_DECAY_NAMES = ("cls_token", "pos_embed", "mask_token", "decoder_pos_embed")
 RESUME_ENTRIES = ("optimizer", "step", "torch_rng", "data_rng")
 
 
+def is_resolution_schedule(resolutions: Sequence[Sequence[int]]) -> bool:
+    """``[[img_size, first_step], ...]``: positive sizes, first steps 0, then increasing."""
+    firsts = [first for _, first in resolutions]
+    sizes_ok = all(size > 0 for size, _ in resolutions)
+    return bool(firsts) and firsts[0] == 0 and all(b > a for a, b in pairwise(firsts)) and sizes_ok
+
+
 @dataclass
 class PretrainSettings:
-    """Hyper-parameters of one pre-training run; defaults are MAE-Lite's except the length."""
+    """Hyper-parameters of one pre-training run (``train`` of ``conf/pretrain.yaml``); defaults are MAE-Lite's
+    except the length. Bad values raise a :class:`~ttt_mc.errors.ConfigError` (a ``ValueError``) naming the field."""
 
-    steps: int = 1000
-    batch_size: int = 256
-    base_lr: float = 1.5e-4
+    steps: int = count(default=1000)
+    batch_size: int = count(default=256)
+    base_lr: float = setting("a number > 0", lambda value: value > 0, default=1.5e-4)
     min_lr: float = 0.0
-    warmup_steps: int = 100
+    warmup_steps: int = count(minimum=0, default=100)
     weight_decay: float = 0.05
     betas: tuple[float, float] = (0.9, 0.95)
-    mask_ratio: float = 0.75
+    mask_ratio: float = unit_interval(low_open=False, high_open=True, default=0.75)
     crop_scale: tuple[float, float] = CROP_SCALE
     crop_ratio: tuple[float, float] = CROP_RATIO
     bf16: bool = True
     seed: int = 0
-    checkpoint_every: int = 200
-    log_every: int = 10
+    checkpoint_every: int = count(default=200)
+    log_every: int = count(default=10)
     # [[img_size, first_step], ...]: train at img_size from first_step on; None = the model's size throughout
-    resolutions: tuple[tuple[int, int], ...] | None = None
+    resolutions: list[list[int]] | None = setting(
+        "[[img_size, first_step], ...] with positive sizes and first steps 0, then increasing",
+        is_resolution_schedule,
+        default=None,
+    )
 
     def __post_init__(self) -> None:
-        for name in ("steps", "batch_size", "checkpoint_every", "log_every"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)}")
-        if self.warmup_steps < 0 or self.base_lr <= 0:
-            raise ValueError(f"need warmup_steps >= 0 and base_lr > 0, got {self.warmup_steps}, {self.base_lr}")
-        if not 0.0 <= self.mask_ratio < 1.0:
-            raise ValueError(f"mask_ratio must be in [0, 1), got {self.mask_ratio}")
+        check_rules(PretrainSettings, self)
         self.betas = tuple(self.betas)
         self.crop_scale = tuple(self.crop_scale)
         self.crop_ratio = tuple(self.crop_ratio)
         if self.resolutions is not None:
-            self.resolutions = tuple((int(size), int(first)) for size, first in self.resolutions)
-            firsts = [first for _, first in self.resolutions]
-            if not firsts or firsts[0] != 0 or any(b <= a for a, b in pairwise(firsts)):
-                raise ValueError(
-                    f"resolutions must be [[img_size, first_step], ...] with first steps 0, then increasing; "
-                    f"got {self.resolutions}"
-                )
-            if any(size <= 0 for size, _ in self.resolutions):
-                raise ValueError(f"resolutions need positive image sizes, got {self.resolutions}")
+            self.resolutions = [[int(size), int(first)] for size, first in self.resolutions]
 
     def img_size_at(self, step: int, default: int) -> int:
         """The image size trained at ``step``: the last ``resolutions`` entry started by then."""

@@ -23,14 +23,54 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from ttt_mc._paths import config_dir
 from ttt_mc.envs import make_env
+from ttt_mc.errors import ConfigError, exit_on
 from ttt_mc.models import MaskedAutoencoderViT, build_mae
 from ttt_mc.probe.features import FEATURES, encoder_features, pixel_features
 from ttt_mc.probe.frames import ProbeFrames, collect_probe_frames
 from ttt_mc.probe.ridge import RidgeProbe, fit_ridge, r2_score
+from ttt_mc.training.config import EncoderConfig, TaskConfig
 from ttt_mc.ttt import TTTHook, TTTSettings
+from ttt_mc.typed_config import count, rule_of, typed_config, unit_interval
 
 VALIDATION_ENV_FRACTION = 0.25  # the last quarter of the fitting envs choose the ridge penalty
 MIN_FRAMES = 8  # fewer selected frames than this in a split: no score
+
+
+@dataclass(kw_only=True)
+class ProbeTTTConfig:
+    """``ttt``: the training loop's TTT round, called ``rounds`` times on the fitting frames."""
+
+    rounds: int = count()
+    steps: int = rule_of(TTTSettings, "steps")
+    batch_size: int = rule_of(TTTSettings, "batch_size")
+    lr: float = rule_of(TTTSettings, "lr")
+    optimizer: str = rule_of(TTTSettings, "optimizer")
+
+    def settings(self) -> TTTSettings:
+        """A round per call (``every_k=1``) with these settings."""
+        return TTTSettings(
+            every_k=1, steps=self.steps, batch_size=self.batch_size, lr=self.lr, optimizer=self.optimizer
+        )
+
+
+@dataclass(kw_only=True)
+class ProbeConfig:
+    """``conf/probe.yaml``: which frames, which encoders, which read-outs."""
+
+    task: TaskConfig
+    encoder: EncoderConfig
+    image_size: int = count()
+    num_envs: int = count()
+    episode_length: int = count()
+    every: int = count()
+    scripted_prob: float = unit_interval(low_open=False)
+    frames: int = count(minimum=4 * MIN_FRAMES)  # the last quarter of them choose the penalty
+    test_frames: int = count(minimum=MIN_FRAMES)
+    seed: int = count(minimum=0)
+    autocast: bool
+    threads: int | None = count()
+    pixel_grid: int = count()
+    ttt: ProbeTTTConfig
 
 
 @dataclass
@@ -44,12 +84,12 @@ class ProbeScores:
     task_state_r2: float
 
 
-def frames_for(cfg: DictConfig, count: int, seed: int) -> ProbeFrames:
+def frames_for(cfg: ProbeConfig, frame_count: int, seed: int) -> ProbeFrames:
     env = make_env(
         cfg.task.name, num_envs=cfg.num_envs, image_size=cfg.image_size, seed=seed, episode_length=cfg.episode_length
     )
     try:
-        return collect_probe_frames(env, count, cfg.scripted_prob, cfg.every, seed=seed)
+        return collect_probe_frames(env, frame_count, cfg.scripted_prob, cfg.every, seed=seed)
     finally:
         env.close()
 
@@ -81,30 +121,21 @@ def probe_scores(features: dict[str, torch.Tensor], frames: dict[str, ProbeFrame
 
 
 def adapted_copy(
-    mae: MaskedAutoencoderViT, pixels: torch.Tensor, ttt: DictConfig, autocast: bool
+    mae: MaskedAutoencoderViT, pixels: torch.Tensor, ttt: ProbeTTTConfig, autocast: bool
 ) -> MaskedAutoencoderViT:
     """A copy of ``mae`` after ``ttt.rounds`` calls of a :class:`TTTHook` (every_k=1) on ``pixels``."""
     adapted = copy.deepcopy(mae)
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(len(pixels)))
     buffer.extend(TensorDict({"pixels": pixels}, [len(pixels)]))
-    hook = TTTHook(
-        adapted,
-        buffer,
-        TTTSettings(every_k=1, steps=ttt.steps, batch_size=ttt.batch_size, lr=ttt.lr, optimizer=ttt.optimizer),
-        autocast=autocast,
-    )
+    hook = TTTHook(adapted, buffer, ttt.settings(), autocast=autocast)
     for _ in range(ttt.rounds):
         hook()
     return adapted
 
 
-def run(cfg: DictConfig) -> dict[tuple[str, str], ProbeScores]:
+def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
     """Collect frames, build the three encoders, probe each feature and the raw pixels; print and return the
-    table."""
-    if cfg.frames < 4 * MIN_FRAMES or cfg.test_frames < MIN_FRAMES:
-        raise ValueError(
-            f"need frames >= {4 * MIN_FRAMES} and test_frames >= {MIN_FRAMES}, got {cfg.frames}, {cfg.test_frames}"
-        )
+    table. Callable without Hydra: ``run(typed_config(ProbeConfig, composed))``."""
     if cfg.threads is not None:
         torch.set_num_threads(int(cfg.threads))
     fitting = frames_for(cfg, cfg.frames, seed=cfg.seed + 1)
@@ -137,7 +168,7 @@ def run(cfg: DictConfig) -> dict[tuple[str, str], ProbeScores]:
     return table
 
 
-def print_table(table: dict[tuple[str, str], ProbeScores], test: ProbeFrames, cfg: DictConfig) -> None:
+def print_table(table: dict[tuple[str, str], ProbeScores], test: ProbeFrames, cfg: ProbeConfig) -> None:
     share = test.in_view.mean().item()
     print(
         f"{cfg.task.name}, {cfg.image_size} px: {len(test)} test frames, goal in view in {share:.0%} "
@@ -154,7 +185,11 @@ def print_table(table: dict[tuple[str, str], ProbeScores], test: ProbeFrames, cf
 
 @hydra.main(config_path=str(config_dir()), config_name="probe", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    run(cfg)
+    try:
+        config = typed_config(ProbeConfig, cfg)
+    except ConfigError as error:
+        exit_on(error)
+    run(config)
 
 
 if __name__ == "__main__":

@@ -28,4 +28,4 @@ class TTTSettings:
     decoder_warmup_frames: int = count(default=1024)
 
     def __post_init__(self) -> None:
-        check_rules(self)
+        check_rules(type(self), self)
