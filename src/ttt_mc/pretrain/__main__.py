@@ -13,9 +13,9 @@ from omegaconf import DictConfig, OmegaConf
 from ttt_mc._paths import config_dir
 from ttt_mc.errors import ConfigError, exit_on
 from ttt_mc.models import build_mae_with_info, save_mae_checkpoint
+from ttt_mc.models.encoder_config import EncoderConfig
 from ttt_mc.pretrain.data import heldout_crops, load_image_pool
 from ttt_mc.pretrain.train import PretrainSettings, pretrain
-from ttt_mc.training.config import EncoderConfig
 from ttt_mc.typed_config import count, one_of, typed_config
 
 EXPORT_DTYPES = {"float32": torch.float32, "float16": torch.float16, "bfloat16": torch.bfloat16}

@@ -23,12 +23,13 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from ttt_mc._paths import config_dir
 from ttt_mc.envs import make_env
+from ttt_mc.envs.task_config import TaskConfig
 from ttt_mc.errors import ConfigError, exit_on
 from ttt_mc.models import MaskedAutoencoderViT, build_mae
+from ttt_mc.models.encoder_config import EncoderConfig
 from ttt_mc.probe.features import FEATURES, encoder_features, pixel_features
 from ttt_mc.probe.frames import ProbeFrames, collect_probe_frames
 from ttt_mc.probe.ridge import RidgeProbe, fit_ridge, r2_score
-from ttt_mc.training.config import EncoderConfig, TaskConfig
 from ttt_mc.ttt import TTTHook, TTTSettings
 from ttt_mc.typed_config import count, rule_of, typed_config, unit_interval
 

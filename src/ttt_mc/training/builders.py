@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import torch
 from omegaconf import DictConfig
@@ -37,7 +38,9 @@ from ttt_mc.models.policy import (
     ValueHead,
 )
 from ttt_mc.pretrain import warmup_decoder
-from ttt_mc.training.config import TaskConfig
+
+if TYPE_CHECKING:
+    from ttt_mc.envs.task_config import TaskConfig
 
 
 def task_options(task_cfg: TaskConfig | DictConfig) -> dict:

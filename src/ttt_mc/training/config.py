@@ -16,15 +16,16 @@ import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
 
 import torch
 from omegaconf import DictConfig, OmegaConf
 
 from ttt_mc._openmp import SPIN_COUNT
 from ttt_mc.envs.sim import available_cores
+from ttt_mc.envs.task_config import TaskConfig
 from ttt_mc.errors import ConfigError
-from ttt_mc.models.checkpoints import BUILTIN, CheckpointError, check_checkpoint
+from ttt_mc.models.checkpoints import CheckpointError, check_checkpoint
+from ttt_mc.models.encoder_config import EncoderConfig
 from ttt_mc.models.mae import SIZES
 from ttt_mc.models.policy import IMAGE_FEATURES
 from ttt_mc.training.memory import check_memory
@@ -33,7 +34,6 @@ from ttt_mc.typed_config import (
     MAX_COUNT,
     count,
     count_or,
-    learning_rate,
     one_of,
     plain_config,
     rule_of,
@@ -45,18 +45,6 @@ from ttt_mc.typed_config import (
 SEED_LIMIT = 2**32  # numpy's seed range
 LR_SCHEDULES = ("cos", "constant")
 LOGGERS = ("csv", "tensorboard", "wandb", "none")  # TorchRL loggers under <run>/logs; metrics.csv is always written
-
-
-@dataclass(kw_only=True)
-class TaskConfig:
-    """``conf/task``: which PixMC task, its PixMC training numbers, its scene options and reward scales."""
-
-    name: str  # checked against the task registry (ttt_mc.envs.tasks)
-    iterations: int = count()
-    lr_state: float = learning_rate()
-    lr_pixels: float = learning_rate()
-    env: dict[str, Any] = setting("a mapping of scene options", default_factory=dict)
-    reward_scales: dict[str, float] | None = setting("a mapping of reward term names to numbers", default=None)
 
 
 @dataclass(kw_only=True)
@@ -81,14 +69,6 @@ class MethodConfig:
     name: str
     pixels: bool
     ttt: TTTConfig | None
-
-
-@dataclass(kw_only=True)
-class EncoderConfig:
-    """``conf/encoder``: the ViT size and the checkpoint it starts from (the resolution is ``scale.image_size``)."""
-
-    name: str = one_of(list(SIZES))
-    checkpoint: str | None = setting(f"a checkpoint file, {BUILTIN!r} or null")
 
 
 @dataclass(kw_only=True)
