@@ -161,6 +161,7 @@ def test_defaults_equal_the_method_config():
     assert {"every_k", "steps", "batch_size", "mask_ratio", "optimizer", "lr"} <= shared
     assert {key: defaults[key] for key in shared} == {key: ttt[key] for key in shared}
     assert TTTHook(tiny_mae(), pixel_buffer()).settings == TTTSettings(), "a plain constructor takes the defaults"
+    assert TTTHook(tiny_mae(), pixel_buffer(), every_k=3).settings == dataclasses.replace(TTTSettings(), every_k=3)
 
 
 def test_runs_on_a_torchrl_trainer():
@@ -220,7 +221,7 @@ def test_runs_on_a_torchrl_trainer():
 )
 def test_bad_settings_name_the_value(kwargs, message):
     with pytest.raises(ValueError, match=message):
-        TTTHook(tiny_mae(), pixel_buffer(), TTTSettings(**kwargs))
+        TTTHook(tiny_mae(), pixel_buffer(), **kwargs)
 
 
 def test_empty_buffer_is_a_clear_error():

@@ -9,6 +9,8 @@ Its settings are one :class:`~ttt_mc.ttt.TTTSettings`; the defaults are those of
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
+from typing import Any
 
 from torchrl.data import ReplayBuffer
 from torchrl.trainers import TrainerHookBase
@@ -26,7 +28,8 @@ class TTTHook(TrainerHookBase):
     Only the encoder is in the optimizer; the decoder and mask token are frozen while it adapts
     (:class:`~ttt_mc.ttt.adaptation.EncoderAdaptation`). The encoder object is the one the rollout policy uses,
     so the update reaches the next collection directly; ``on_update`` (e.g. ``collector.update_policy_weights_``)
-    covers collectors that hold a copy. ``seed`` seeds the generator of the batch indices and masks.
+    covers collectors that hold a copy. ``seed`` seeds the generator of the batch indices and masks. Keyword
+    settings (``TTTHook(mae, buffer, every_k=1, steps=2)``) replace those of ``settings``.
     """
 
     def __init__(
@@ -39,7 +42,9 @@ class TTTHook(TrainerHookBase):
         pixel_key: str = "pixels",
         autocast: bool = True,
         on_update: Callable[[], object] | None = None,
+        **overrides: Any,
     ) -> None:
+        settings = replace(settings, **overrides) if overrides else settings
         self.adaptation = EncoderAdaptation(mae, settings, autocast=autocast, seed=seed)
         self.mae = mae
         self.replay_buffer = replay_buffer
