@@ -23,10 +23,10 @@ if TYPE_CHECKING:
     from ttt_mc.training.config import TrainConfig
 
 MEMORY_HEADROOM = 0.9  # refuse a run whose estimate exceeds this fraction of the free memory
-# One spawned render process: interpreter, torch, MuJoCo and its GL context (514 MB measured, 8-64 envs at 64-224 px)
+# One spawned render process: interpreter, torch, MuJoCo and its GL context (VmRSS 514 MB with 8 envs at 64 px)
 RENDER_WORKER_BYTES = 512 * 2**20
 # Frames a render worker holds per env of its share: its slice of the shared pixel buffer, its reply buffer and
-# the GL read-back (0.6 MB per 224-px env measured: 515 MB at 8 envs, 549 MB at 64)
+# the GL read-back (VmRSS at 224 px: 515 MB with 8 envs, 549 MB with 64, 0.6 MB or 4 frames per env)
 WORKER_FRAMES_PER_ENV = 4
 # Copies of a batch's frames alive at the replay buffer's extend: the collector's rollout buffer and the batch it
 # yields (pixels and next pixels each), the time-major copy being extended and the replay buffer's storage
