@@ -17,7 +17,7 @@ if TYPE_CHECKING:
     from ttt_mc.envs import make_env
     from ttt_mc.models import build_encoder, build_mae
     from ttt_mc.models.policy import FrozenFeatureExtractor
-    from ttt_mc.ttt import TTTHook
+    from ttt_mc.ttt import TTTHook, TTTSettings
 
 __version__ = "0.1.0"
 
@@ -27,9 +27,10 @@ LAZY_EXPORTS = {
     "build_mae": "ttt_mc.models",
     "FrozenFeatureExtractor": "ttt_mc.models.policy",
     "TTTHook": "ttt_mc.ttt",
+    "TTTSettings": "ttt_mc.ttt",
 }
 
-__all__ = ["FrozenFeatureExtractor", "TTTHook", "__version__", "build_encoder", "build_mae", "make_env"]
+__all__ = ["FrozenFeatureExtractor", "TTTHook", "TTTSettings", "__version__", "build_encoder", "build_mae", "make_env"]
 
 
 def __getattr__(name: str) -> object:
