@@ -18,6 +18,7 @@ from ttt_mc.experiments.report import write_report
 from ttt_mc.experiments.shift_suite import finished_runs, run_suite, suite_jobs
 from ttt_mc.shift_suite import main as suite_main
 from ttt_mc.training import train
+from ttt_mc.training.config import validate_config
 
 QUICK = ["episodes=2", "num_envs=2", "task.env.episode_length=4", "gif.enabled=false"]
 
@@ -45,7 +46,7 @@ def sweep(tmp_path_factory, tiny_reach_run):
     with initialize_config_dir(str(config_dir()), version_base=None):
         for method, seed in (("mvp", 1), ("oracle", 0)):
             overrides = [f"method={method}", f"seed={seed}", *tiny_reach_run]
-            train(compose("config", overrides=overrides), root / f"method={method}")
+            train(validate_config(compose("config", overrides=overrides)), root / f"method={method}")
     shutil.copytree(root / "method=mvp", root / "unfinished")  # its checkpoint is at iteration 1 of 3
     config = OmegaConf.load(root / "unfinished" / "config.yaml")
     config.scale.iterations = 3

@@ -14,7 +14,7 @@ from ttt_mc._paths import config_dir
 from ttt_mc.envs import make_env
 from ttt_mc.models import CheckpointError, build_mae, build_mae_with_info, save_mae_checkpoint
 from ttt_mc.pretrain import PretrainSettings, pretrain, reconstruction_grid, warmup_decoder
-from ttt_mc.pretrain.__main__ import run
+from ttt_mc.pretrain.__main__ import PretrainConfig, run
 from ttt_mc.pretrain.data import (
     DESKTOP_PHOTOS,
     FOOLBOX_IMAGENET_COUNT,
@@ -32,6 +32,7 @@ from ttt_mc.pretrain.task_frames import TASK_FRAME_SEED_OFFSET, task_frames
 from ttt_mc.pretrain.train import set_image_size
 from ttt_mc.probe import collect_probe_frames
 from ttt_mc.training.ppo import EVAL_SEED_OFFSET
+from ttt_mc.typed_config import typed_config
 
 TINY = dict(embed_dim=32, depth=2, num_heads=2, decoder_embed_dim=16, decoder_depth=1, decoder_num_heads=2)
 IMG = 32
@@ -141,7 +142,7 @@ def test_resume_errors_name_the_file_and_problem(tmp_path):
 
 @pytest.mark.parametrize("field", ["steps", "batch_size", "checkpoint_every", "log_every"])
 def test_non_positive_counts_are_rejected(field):
-    with pytest.raises(ValueError, match=f"{field} must be a positive integer, got 0"):
+    with pytest.raises(ValueError, match=f"{field}=0: expected a positive integer"):
         settings(**{field: 0})
 
 
@@ -333,7 +334,7 @@ def test_visualize_cli_writes_builtin_reconstructions(tmp_path):
 
 def pretrain_cfg(*overrides):
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        return compose("pretrain", overrides=list(overrides))
+        return typed_config(PretrainConfig, compose("pretrain", overrides=list(overrides)))
 
 
 def test_task_frames_are_the_tasks_wrist_frames_from_seeds_apart_from_the_probes_and_evaluations():

@@ -74,10 +74,9 @@ def test_a_manual_resume_reads_the_checkpoint_only_to_train(saved_run, unpickled
 
 def test_a_resumed_run_unpickles_its_checkpoint_once(tmp_path, unpickled):
     oracle = ["method=oracle", "ppo.epochs=1", "ppo.minibatches=2", "eval.every=0", "logger=none", "progress=false"]
-    train(composed(*oracle, "scale.iterations=1"), tmp_path)
+    train(validate_config(composed(*oracle, "scale.iterations=1")), tmp_path)
     cfg = compose_command_line([*TINY, *oracle, f"resume={tmp_path}"])  # what python -m ttt_mc resume= runs
-    validate_config(cfg)
-    assert len(train(cfg, tmp_path)) == 4
+    assert len(train(validate_config(cfg), tmp_path)) == 4
     assert unpickled.count(str(RunDir(tmp_path).checkpoint)) == 1
 
 

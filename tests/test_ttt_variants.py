@@ -17,8 +17,8 @@ from ttt_mc.errors import ConfigError
 from ttt_mc.models import build_mae, normalize_pixels
 from ttt_mc.models.mae import NORM_PIX_EPS
 from ttt_mc.training.config import TTTConfig, validate_config
-from ttt_mc.ttt import DeploymentTTT, EncoderAdaptation, TTTHook
-from ttt_mc.ttt.variants import VARIANT_DEFAULTS, variant_options
+from ttt_mc.ttt import DeploymentTTT, TTTHook, TTTSettings
+from ttt_mc.ttt.settings import VARIANT_DEFAULTS
 
 DEPTH = 3
 
@@ -206,14 +206,14 @@ def test_the_default_state_holds_no_reference_and_an_anchor_refuses_a_state_with
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"trainable": "heads"}, r"unknown TTT trainable 'heads'; expected one of \('all', 'norms', 'last_blocks'\)"),
-        ({"trainable": "last_blocks", "last_blocks": 0}, r"last_blocks must be an integer in \[1, 3\].*got 0"),
+        ({"trainable": "heads"}, r"^trainable='heads': expected one of all, norms, last_blocks$"),
+        ({"trainable": "last_blocks", "last_blocks": 0}, r"^last_blocks=0: expected a positive integer"),
         ({"trainable": "last_blocks", "last_blocks": 4}, r"last_blocks must be an integer in \[1, 3\].*got 4"),
         ({"trainable": "last_blocks", "last_blocks": True}, r"last_blocks .* got True"),
-        ({"anchor": "l2"}, r"unknown TTT anchor 'l2'; expected one of \('none', 'weights', 'features'\)"),
-        ({"anchor_weight": 0.0}, r"anchor_weight must be a positive number, got 0.0"),
-        ({"anchor_weight": -1}, r"anchor_weight must be a positive number, got -1"),
-        ({"loss_on_visible": "yes"}, r"loss_on_visible must be true or false, got 'yes'"),
+        ({"anchor": "l2"}, r"^anchor='l2': expected one of none, weights, features$"),
+        ({"anchor_weight": 0.0}, r"^anchor_weight=0.0: expected a number in \(0, 1e\+06\]$"),
+        ({"anchor_weight": -1}, r"^anchor_weight=-1: expected a number in \(0, 1e\+06\]$"),
+        ({"loss_on_visible": "yes"}, r"^loss_on_visible='yes': expected true or false$"),
     ],
 )
 def test_bad_variant_values_are_refused_by_name(kwargs, message):
@@ -222,17 +222,16 @@ def test_bad_variant_values_are_refused_by_name(kwargs, message):
 
 
 def test_every_entry_point_defaults_to_the_papers_ttt():
-    """EncoderAdaptation, TTTHook, DeploymentTTT, the schema and conf/method/ttt.yaml agree on the defaults."""
-    for owner in (EncoderAdaptation, TTTHook, DeploymentTTT):
-        parameters = inspect.signature(owner).parameters
-        assert {name: parameters[name].default for name in VARIANT_DEFAULTS} == VARIANT_DEFAULTS, owner
+    """TTTSettings (the hook's default, and what EncoderAdaptation and DeploymentTTT take), the schema,
+    conf/method/ttt.yaml and conf/evaluate.yaml agree on the defaults."""
+    for settings in (TTTSettings(), inspect.signature(TTTHook).parameters["settings"].default):
+        assert {name: getattr(settings, name) for name in VARIANT_DEFAULTS} == VARIANT_DEFAULTS
     fields = TTTConfig.__dataclass_fields__
     assert {name: fields[name].default for name in VARIANT_DEFAULTS} == VARIANT_DEFAULTS
     yaml = OmegaConf.load(config_dir() / "method" / "ttt.yaml").ttt
     assert {name: yaml[name] for name in VARIANT_DEFAULTS} == VARIANT_DEFAULTS
     evaluate = OmegaConf.load(config_dir() / "evaluate.yaml").adapt
     assert {name: evaluate[name] for name in VARIANT_DEFAULTS} == VARIANT_DEFAULTS
-    assert variant_options({"trainable": "norms"}) == {**VARIANT_DEFAULTS, "trainable": "norms"}
 
 
 def composed(*overrides):
@@ -257,10 +256,11 @@ def test_the_config_takes_the_variants_and_refuses_more_blocks_than_the_encoder_
 def test_deployment_adapts_as_the_variant_says_and_anchors_to_the_trained_encoder():
     mae = tiny_mae()
     trained = encoder_weights(mae)
-    adapter = DeploymentTTT(
-        mae, "online", 2, every=1, window=8, steps=2, batch_size=4, mask_ratio=0.5, optimizer="sgd", lr=1e-2,
-        autocast=False, trainable="last_blocks", last_blocks=1, anchor="weights",
+    settings = TTTSettings(
+        steps=2, batch_size=4, mask_ratio=0.5, optimizer="sgd", lr=1e-2, trainable="last_blocks", last_blocks=1,
+        anchor="weights",
     )  # fmt: skip
+    adapter = DeploymentTTT(mae, "online", 2, every=1, window=8, settings=settings, autocast=False)
     for _ in range(2):
         adapter.observe(TensorDict({"pixels": pixels(2)}, [2]))
     assert len(adapter.losses) == 2
@@ -270,14 +270,16 @@ def test_deployment_adapts_as_the_variant_says_and_anchors_to_the_trained_encode
 
 
 def test_the_training_loop_builds_its_hook_with_the_methods_variant():
-    from ttt_mc.training.builders import build_ttt_hook
-
-    method = OmegaConf.load(config_dir() / "method" / "ttt.yaml").ttt
-    method.trainable, method.anchor, method.anchor_weight = "norms", "features", 3.0
-    hook = build_ttt_hook(tiny_mae(), pixel_buffer(), method, steps=1, autocast=False, seed=0)
+    """The training loop's hook takes the typed config's ttt_settings(): the method's variant reaches it."""
+    overrides = ("method.ttt.trainable=norms", "method.ttt.anchor=features", "method.ttt.anchor_weight=3.0")
+    settings = validate_config(composed(*overrides)).ttt_settings()
+    hook = TTTHook(tiny_mae(), pixel_buffer(), settings, autocast=False)
     variant = hook.adaptation.variant
     assert (variant.anchor, variant.anchor_weight, variant.reference is not None) == ("features", 3.0, True)
     assert {name for name, _ in variant.adapted} == {n for n, _ in tiny_mae().encoder.named_parameters() if "norm" in n}
-    saved_before_the_variants = OmegaConf.masked_copy(method, [k for k in method if k not in VARIANT_DEFAULTS])
-    plain = build_ttt_hook(tiny_mae(), pixel_buffer(), saved_before_the_variants, steps=1, autocast=False, seed=0)
+    saved_before_the_variants = composed()
+    for name in VARIANT_DEFAULTS:
+        del saved_before_the_variants["method"]["ttt"][name]
+    plain_settings = validate_config(saved_before_the_variants).ttt_settings()
+    plain = TTTHook(tiny_mae(), pixel_buffer(), plain_settings, autocast=False)
     assert plain.adaptation.variant.reference is None and len(plain.adaptation.variant.fixed) == 0

@@ -19,10 +19,10 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
-from ttt_mc._cli import compose_config, job_overrides, report_user_error, run_command
+from ttt_mc._cli import compose_config, job_overrides, run_command
 from ttt_mc._openmp import bound_openmp_spin
 from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
-from ttt_mc.errors import ConfigError, UserError
+from ttt_mc.errors import ConfigError, UserError, exit_on
 from ttt_mc.experiments.runner import prepare_sweep_run  # also registers the sweep resolvers
 
 RUN_GROUPS = ("task", "method", "encoder")  # a resumed run keeps its saved choice of these, whole
@@ -76,6 +76,7 @@ def check_command_line(arguments: list[str]) -> None:
 @hydra.main(config_path=str(config_dir()), config_name="config", version_base=HYDRA_VERSION_BASE)
 def train_app(cfg: DictConfig) -> None:
     from ttt_mc.training import TrainingInterrupted, train  # heavy imports after Hydra has parsed the command line
+    from ttt_mc.training.config import validate_config
     from ttt_mc.training.summary import run_summary
 
     run_dir = HydraConfig.get().runtime.output_dir
@@ -86,9 +87,9 @@ def train_app(cfg: DictConfig) -> None:
             cfg = prepare_sweep_run(cfg, run_dir)
             if cfg is None:
                 return  # this run of the grid finished earlier
-        rows = train(cfg, run_dir)
+        rows = train(validate_config(cfg), run_dir)  # the typed config, read once
     except UserError as error:
-        report_user_error(error)
+        exit_on(error)
     except TrainingInterrupted as stopped:  # SIGINT/SIGTERM: checkpointed at the last finished iteration
         print(stopped, file=sys.stderr)
         sys.exit(stopped.exit_code)

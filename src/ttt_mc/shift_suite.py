@@ -10,8 +10,9 @@ from collections.abc import Sequence
 import hydra
 from omegaconf import DictConfig
 
-from ttt_mc._cli import report_user_error, run_command
+from ttt_mc._cli import run_command
 from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
+from ttt_mc.errors import exit_on
 
 # the scene's own checks (an unknown shift value) raise ValueError: input the user can fix, as a missing file
 USER_ERRORS = (ValueError, FileNotFoundError)
@@ -25,7 +26,7 @@ def shift_suite_app(cfg: DictConfig) -> None:
         suite, evaluation = suite_settings(cfg)
         done, skipped = run_suite(suite.sweep, suite.shifts, suite.modes, evaluation)
     except USER_ERRORS as error:
-        report_user_error(error)
+        exit_on(error)
     print(f"shift suite of {suite.sweep}: {done} evaluations run, {skipped} already there")
 
 

@@ -20,6 +20,7 @@ from torchrl.envs import EnvBase
 
 from ttt_mc._io import atomic_write_bytes
 from ttt_mc.envs.factory import ENV_OPTIONS
+from ttt_mc.errors import ConfigError
 from ttt_mc.evaluation.episodes import ScriptedPolicy, run_episodes
 from ttt_mc.evaluation.recording import EpisodeRecorder
 from ttt_mc.evaluation.settings import EvaluateSettings, EvaluationError
@@ -27,8 +28,7 @@ from ttt_mc.models import MaskedAutoencoderViT
 from ttt_mc.training.config import resolve_device
 from ttt_mc.training.from_config import env_from_config, mae_from_config, policy_from_config
 from ttt_mc.training.run_dir import CONFIG_FILE, RunDir, read_checkpoint
-from ttt_mc.ttt import DeploymentTTT
-from ttt_mc.ttt.variants import variant_options
+from ttt_mc.ttt import DeploymentTTT, TTTSettings
 
 MODEL_KEYS = ("actor", "critic", "mae")
 
@@ -70,25 +70,26 @@ def trained_policy(cfg: DictConfig, env: EnvBase, state: dict, device: torch.dev
 def deployment_adapter(
     settings: EvaluateSettings, mae: MaskedAutoencoderViT | None, autocast: bool
 ) -> DeploymentTTT | None:
+    """The deployment-time TTT of ``adapt`` (its TTT settings, variants included), or None for ``adapt=off``."""
     adapt = settings.adapt
     if adapt.mode == "off":
         return None
     if mae is None:
         raise ValueError(f"adapt={adapt.mode} needs a pixel policy with an encoder; this run's method has none")
+    shared = {spec.name for spec in dataclasses.fields(TTTSettings)} & {spec.name for spec in dataclasses.fields(adapt)}
+    try:
+        ttt = TTTSettings(**{name: getattr(adapt, name) for name in shared})
+    except ConfigError as error:  # named as the command line spells it
+        raise ConfigError(f"adapt.{error}") from None
     return DeploymentTTT(
         mae,
         adapt.mode,
         settings.num_envs,
         every=adapt.every,
         window=adapt.window,
-        steps=adapt.steps,
-        batch_size=adapt.batch_size,
-        mask_ratio=adapt.mask_ratio,
-        optimizer=adapt.optimizer,
-        lr=adapt.lr,
+        settings=ttt,
         autocast=autocast,
         seed=settings.seed,
-        **variant_options(adapt),
     )
 
 
