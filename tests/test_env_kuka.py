@@ -282,8 +282,9 @@ def test_scripted_ik_solves_kuka_reach():
 
     env = _kuka_env("kuka_reach", num_envs=8)
     td = env.reset()
-    goal = slice(49, 52)  # oracle layout: proprio(46), index(3), goal(3), goal - index(3)
-    policies = [ReachPolicy(env.model, env.robot, goal, sites=["index_tip"]) for _ in range(env.num_envs)]
+    # oracle layout: proprio(46), index(3), goal(3), goal - index(3)
+    assert env.state_layout["goal_pos"] == slice(49, 52)
+    policies = [ReachPolicy(env.model, env.robot, env.state_layout, sites=["index_tip"]) for _ in range(env.num_envs)]
     for _ in range(120):
         state = td["state"].numpy()
         actions = np.stack([p(s) for p, s in zip(policies, state, strict=True)])

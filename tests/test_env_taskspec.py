@@ -46,7 +46,7 @@ TOY = dataclasses.replace(
     success=lambda sim: sim.body_pos("cube")[:, 1] > 0.0,
     success_rule=SuccessRule.ANY,
     failure=lambda sim: sim.body_pos("cube")[:, 2] < 0.3,
-    task_state=lambda sim: np.concatenate([sim.body_pos("cube"), sim.body_quat("cube")], axis=1),
+    task_state_parts=lambda sim: [("cube_pos", sim.body_pos("cube")), ("cube_quat", sim.body_quat("cube"))],
 )
 
 

@@ -4,7 +4,9 @@ Common PixMC mechanics live here (docs/pixmc_spec.md §1): delta joint targets i
 proprioception, the robot reset noise, arm-contact / timeout termination, the success counter; the task
 supplies props, reset ranges, reward terms, the success condition and the oracle features.
 
-Keys: ``pixels`` uint8 (N, 3, H, W) when pixels=True; ``proprio`` (N, P) and ``state`` (N, S) float32;
+Keys: ``pixels`` uint8 (N, 3, H, W) when pixels=True; ``proprio`` (N, P) and ``state`` (N, S) float32 (the
+oracle state: ``joint_pos`` and ``joint_vel``, the proprio's halves, then the task's named parts, as ``state_layout``
+says);
 ``success`` bool (N, 1) = the episode's success flag so far; ``action`` float32 (N, A) in [-1, 1];
 ``reward`` (N, 1); ``("reward_terms", name)`` float32 (N, 1) for each of the task's reward terms, scaled (they
 sum to ``reward``; zeros after a reset); ``done``/``terminated``/``truncated`` bool (N, 1), truncated = episode
@@ -32,6 +34,7 @@ from ttt_mc.envs.assets.spec_utils import add_contact_sensor
 from ttt_mc.envs.render import FrameRenderer, LocalRenderer, RenderPool
 from ttt_mc.envs.robot import RobotDescription
 from ttt_mc.envs.sim import ARM_CONTACT_SENSOR_PREFIX, STABLE_FLAG, BatchSim
+from ttt_mc.envs.state_layout import StateLayout, StateParts, concatenate_parts
 from ttt_mc.envs.tasks.base import SuccessRule, TaskSpec
 
 
@@ -79,7 +82,7 @@ class PixMCEnv(EnvBase):
         self._success_count = np.zeros(num_envs, dtype=np.int64)
         self._renderer = self._make_renderer(num_workers) if pixels else None
         self._extra_renderers: dict[tuple[str, int], FrameRenderer] = {}
-        self.task_state_dim = task.task_state(self.sim).shape[1]  # derived from the compiled scene
+        self.state_layout = StateLayout.of(self._state_parts(self.proprio()))  # derived from the compiled scene
         self._make_specs()
         self._rng = np.random.default_rng(seed)
 
@@ -92,7 +95,7 @@ class PixMCEnv(EnvBase):
         n, dof = self.num_envs, self.robot.num_dofs
         obs = {
             "proprio": Unbounded((n, 2 * dof), dtype=torch.float32, device=self.device),
-            "state": Unbounded((n, 2 * dof + self.task_state_dim), dtype=torch.float32, device=self.device),
+            "state": Unbounded((n, self.state_layout.width), dtype=torch.float32, device=self.device),
             "success": Binary(n=1, shape=(n, 1), dtype=torch.bool, device=self.device),
             "unstable": Binary(n=1, shape=(n, 1), dtype=torch.bool, device=self.device),
             "reward_terms": Composite(
@@ -207,6 +210,11 @@ class PixMCEnv(EnvBase):
         q_scaled = 2.0 * (self.sim.q - lo) / (hi - lo) - 1.0
         return np.clip(np.concatenate([q_scaled, C.DOF_VELOCITY_SCALE * self.sim.qd], axis=1), -C.OBS_CLIP, C.OBS_CLIP)
 
+    def _state_parts(self, proprio: np.ndarray) -> StateParts:
+        """The oracle state's named parts: the proprio's joint positions and velocities, then the task's."""
+        dof = self.robot.num_dofs
+        return [("joint_pos", proprio[:, :dof]), ("joint_vel", proprio[:, dof:]), *self.task.task_state_parts(self.sim)]
+
     def _observation(
         self,
         reward_terms: dict[str, np.ndarray] | None = None,
@@ -216,7 +224,7 @@ class PixMCEnv(EnvBase):
         """The observation keys. After a step: the scaled ``reward_terms`` ((N,) each), the episodes' ``success``
         flags and which envs were ``unstable``; after a reset (None): zeros, the counters' flags, False."""
         proprio = self.proprio()
-        state = np.clip(np.concatenate([proprio, self.task.task_state(self.sim)], axis=1), -C.OBS_CLIP, C.OBS_CLIP)
+        state = np.clip(concatenate_parts(self._state_parts(proprio)), -C.OBS_CLIP, C.OBS_CLIP)
         obs = {
             "proprio": torch.as_tensor(proprio, dtype=torch.float32, device=self.device),
             "state": torch.as_tensor(state, dtype=torch.float32, device=self.device),

@@ -4,7 +4,8 @@ A task family file (reach.py, cabinet.py, ...) has one builder that turns a smal
 (a frozen dataclass: robot builder, hand points, the constants that differ) into a ``TaskSpec``, written to read
 like the spec section it implements: scene props, reset ranges, named reward terms with their scales as numbers
 (reward = sum of scale * term), the per-step success condition and the success rule, extra termination, and the
-task part of the oracle state. The env (``pixmc_env.PixMCEnv``) does everything common: action integration,
+task part of the oracle state as named parts (``state_layout.StateParts``), which the scripted controllers read by
+name. The env (``pixmc_env.PixMCEnv``) does everything common: action integration,
 proprioception, the robot reset noise, arm-contact and timeout termination, the success counter, pixels.
 
 Task functions read and write the simulation through ``BatchSim`` (``site_pos``, ``body_pos``, ``joint_qpos``,
@@ -24,6 +25,7 @@ import mujoco
 import numpy as np
 
 from ttt_mc.envs.robot import RobotDescription
+from ttt_mc.envs.state_layout import StateParts, concatenate_parts
 
 if TYPE_CHECKING:
     from ttt_mc.envs.sim import BatchSim
@@ -52,7 +54,7 @@ class TaskSpec:
     reward_terms: Mapping[str, RewardTerm]  # unscaled terms, named as in the spec, in the spec's order
     reward_scales: Mapping[str, float]  # one number per term: reward = sum(scale * term)
     success: Condition
-    task_state: Callable[[BatchSim], np.ndarray]  # (N, K): the oracle features after the proprio prefix
+    task_state_parts: Callable[[BatchSim], StateParts]  # the oracle features after the proprio prefix, named
     success_rule: SuccessRule = SuccessRule.HOLD
     failure: Condition | None = None  # task-specific termination (object drop); arm contact/timeout are common
     # Task-specific make_env options: name -> function returning the task with that option applied (variants).
@@ -66,6 +68,10 @@ class TaskSpec:
                 f"{self.name}: reward_scales {list(self.reward_scales)} must name the reward_terms "
                 f"{list(self.reward_terms)}, in order"
             )
+
+    def task_state(self, sim: BatchSim) -> np.ndarray:
+        """(N, K): the task's oracle features, its named parts concatenated."""
+        return concatenate_parts(self.task_state_parts(sim))
 
     def scaled_reward_terms(self, sim: BatchSim, action: np.ndarray) -> dict[str, np.ndarray]:
         """scale * term for every reward term, (N,) each; they sum to :meth:`reward`."""

@@ -42,6 +42,7 @@ from ttt_mc.envs.assets.franka import add_franka
 from ttt_mc.envs.assets.kuka import add_kuka_self_colliding
 from ttt_mc.envs.robot import RobotDescription
 from ttt_mc.envs.sim import BatchSim, uniform_around
+from ttt_mc.envs.state_layout import StateParts
 from ttt_mc.envs.tasks.base import RewardTerm, TaskSpec, action_penalty, fingertips, inverse_tip_dists
 from ttt_mc.envs.tasks.pick import fingertip_state
 
@@ -125,10 +126,10 @@ def cabinet_task(robot: CabinetRobot) -> TaskSpec:
         grasp = at_handle(sim) if robot.success_needs_grasp else 1.0
         return grasp * drawer_opening(sim) >= SUCCESS_OPEN
 
-    def task_state(sim: BatchSim) -> np.ndarray:
+    def task_state_parts(sim: BatchSim) -> StateParts:
         palm = sim.body_pos(LAST_PROP) if robot.palm_slot else None
         to_goal = DRAWER_FULL_OPEN - drawer_opening(sim)
-        return fingertip_state(sim, palm, [handle_pos(sim)], [to_goal[:, None]])
+        return fingertip_state(sim, palm, [("handle", handle_pos(sim))], [("drawer_to_goal", to_goal[:, None])])
 
     reward_terms: dict[str, RewardTerm] = {
         **{name: tip_term(tips) for name, tips in robot.tip_terms.items()},
@@ -148,7 +149,7 @@ def cabinet_task(robot: CabinetRobot) -> TaskSpec:
         reward_terms=reward_terms,
         reward_scales=dict(robot.reward_scales),
         success=success,
-        task_state=task_state,
+        task_state_parts=task_state_parts,
     )
 
 

@@ -25,6 +25,7 @@ import numpy as np
 
 from ttt_mc.envs.assets.scene import add_goal
 from ttt_mc.envs.sim import BatchSim, uniform_around
+from ttt_mc.envs.state_layout import StateParts
 from ttt_mc.envs.tasks import pick
 from ttt_mc.envs.tasks.base import SuccessRule, TaskSpec
 from ttt_mc.envs.tasks.pick import ObjectScene, PickRobot, dropped, fingertip_state, object_options, object_pos
@@ -59,9 +60,10 @@ def move_task(robot: MoveRobot, scene: ObjectScene | None = None) -> TaskSpec:
         scene.reset(sim, ids, rng)
         sim.set_mocap_pos(GOAL, ids, uniform_around(rng, GOAL_INIT, GOAL_DELTA, len(ids)))
 
-    def task_state(sim: BatchSim) -> np.ndarray:
+    def task_state_parts(sim: BatchSim) -> StateParts:
         obj, goal = object_pos(sim), sim.mocap_pos(GOAL)
-        return fingertip_state(sim, goal if robot.pick.palm_slot else None, [obj, goal], [goal - obj])
+        palm = goal if robot.pick.palm_slot else None
+        return fingertip_state(sim, palm, [("object", obj), ("goal", goal)], [("goal_minus_object", goal - obj)])
 
     return TaskSpec(
         name=f"{robot.pick.robot_name}_move",
@@ -73,7 +75,7 @@ def move_task(robot: MoveRobot, scene: ObjectScene | None = None) -> TaskSpec:
         reward_scales=dict(robot.pick.reward_scales),
         success=lambda sim: _goal_dist(sim) <= robot.success_radius,
         success_rule=robot.success_rule,
-        task_state=task_state,
+        task_state_parts=task_state_parts,
         failure=dropped(scene, robot.pick.drop_threshold),
         options=object_options(lambda s: move_task(robot, s), scene),
         shift_values=pick.OBJECT_SHIFT_VALUES,

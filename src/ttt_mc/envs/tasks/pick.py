@@ -46,6 +46,7 @@ from ttt_mc.envs.assets.kuka import add_kuka_self_colliding
 from ttt_mc.envs.assets.scene import add_table
 from ttt_mc.envs.robot import RobotDescription
 from ttt_mc.envs.sim import BatchSim
+from ttt_mc.envs.state_layout import StateParts
 from ttt_mc.envs.tasks.base import RewardTerm, TaskSpec, action_penalty, fingertips, inverse_tip_dists
 
 TABLE_TOP = C.TABLE_CENTER[2] + C.TABLE_SIZE[2] / 2
@@ -155,13 +156,19 @@ def object_rewards(
     }
 
 
-def fingertip_state(
-    sim: BatchSim, palm: np.ndarray | None, targets: list[np.ndarray], tail: list[np.ndarray]
-) -> np.ndarray:
-    """The grasping tasks' oracle layout: [palm], each tip, the targets, targets[0] - each tip, the tail."""
-    tips = fingertips(sim)
-    head = [] if palm is None else [palm]
-    return np.concatenate([*head, *tips, *targets, *(targets[0] - tip for tip in tips), *tail], axis=1)
+def fingertip_state(sim: BatchSim, palm: np.ndarray | None, targets: StateParts, tail: StateParts) -> StateParts:
+    """The grasping tasks' oracle layout: [``palm_pos``], ``<tip>_pos`` for each fingertip site, ``<target>_pos``
+    for each named target, ``<first target>_minus_<tip>`` for each tip, the tail."""
+    tips = list(zip(sim.robot.fingertip_sites, fingertips(sim), strict=True))
+    head = [] if palm is None else [("palm_pos", palm)]
+    first, first_pos = targets[0]
+    return [
+        *head,
+        *((f"{site}_pos", tip) for site, tip in tips),
+        *((f"{name}_pos", pos) for name, pos in targets),
+        *((f"{first}_minus_{site}", first_pos - tip) for site, tip in tips),
+        *tail,
+    ]
 
 
 def dropped(scene: ObjectScene, threshold: float) -> Callable[[BatchSim], np.ndarray]:
@@ -192,9 +199,10 @@ def pick_task(robot: PickRobot, scene: ObjectScene | None = None) -> TaskSpec:
     """The Pick task for ``robot`` with the given object scene (the plain one by default)."""
     scene = scene or robot.scene
 
-    def task_state(sim: BatchSim) -> np.ndarray:
+    def task_state_parts(sim: BatchSim) -> StateParts:
         obj = object_pos(sim)
-        return fingertip_state(sim, obj if robot.palm_slot else None, [obj], [GOAL_HEIGHT - obj[:, 2:]])
+        palm = obj if robot.palm_slot else None
+        return fingertip_state(sim, palm, [("object", obj)], [("height_to_goal", GOAL_HEIGHT - obj[:, 2:])])
 
     return TaskSpec(
         name=f"{robot.robot_name}_pick",
@@ -205,7 +213,7 @@ def pick_task(robot: PickRobot, scene: ObjectScene | None = None) -> TaskSpec:
         reward_terms=object_rewards(robot, scene, height_dist),
         reward_scales=dict(robot.reward_scales),
         success=lambda sim: height_dist(sim) <= PICK_SUCCESS_RADIUS,
-        task_state=task_state,
+        task_state_parts=task_state_parts,
         failure=dropped(scene, robot.drop_threshold),
         options=object_options(lambda s: pick_task(robot, s), scene),
         shift_values=OBJECT_SHIFT_VALUES,

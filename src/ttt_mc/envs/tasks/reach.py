@@ -31,6 +31,7 @@ from ttt_mc.envs.camera import project_to_image
 from ttt_mc.envs.robot import RobotDescription
 from ttt_mc.envs.shifts import REACH_SHIFT_VALUES, reach_options
 from ttt_mc.envs.sim import BatchSim, uniform_around
+from ttt_mc.envs.state_layout import StateParts
 from ttt_mc.envs.tasks.base import TaskSpec, action_penalty, grasp_midpoint
 
 GOAL_DELTA = (0.2, 0.3, 0.2)  # spec: goal_pos_delta (both robots)
@@ -39,7 +40,7 @@ BONUS_RADIUS = 0.04
 EPISODE_LENGTH = 200
 REWARD_SCALES = {"dist_reward": 0.08, "bonus_reward": 0.4, "action_penalty": 0.01}  # spec: both robots
 ORACLE_GOAL = ("in_view", "hidden")
-GOAL_STATE = slice(3, 9)  # goal and goal - hand in the task state
+GOAL_PARTS = ("goal_pos", "goal_minus_hand")  # the task state's parts that ``oracle_goal`` zeroes
 
 
 def index_fingertip(sim: BatchSim) -> np.ndarray:
@@ -72,9 +73,9 @@ def reach_task(robot: ReachRobot) -> TaskSpec:
     def reset_goal(sim: BatchSim, ids: np.ndarray, rng: np.random.Generator) -> None:
         sim.set_mocap_pos("goal", ids, uniform_around(rng, robot.goal_init, GOAL_DELTA, len(ids)))
 
-    def task_state(sim: BatchSim) -> np.ndarray:
+    def task_state_parts(sim: BatchSim) -> StateParts:
         hand, goal = robot.hand_point(sim), sim.mocap_pos("goal")
-        return np.concatenate([hand, goal, goal - hand], axis=1)
+        return [("hand_pos", hand), ("goal_pos", goal), ("goal_minus_hand", goal - hand)]
 
     return TaskSpec(
         name=robot.name,
@@ -89,7 +90,7 @@ def reach_task(robot: ReachRobot) -> TaskSpec:
         },
         reward_scales=dict(robot.reward_scales),
         success=lambda sim: goal_dist(sim) <= BONUS_RADIUS,
-        task_state=task_state,
+        task_state_parts=task_state_parts,
         options={**reach_options(robot.goal_init, GOAL_DELTA), "oracle_goal": oracle_goal},
         shift_values=REACH_SHIFT_VALUES,
     )
@@ -102,18 +103,17 @@ def oracle_goal(task: TaskSpec, value: object) -> TaskSpec:
         return task
     if value not in ORACLE_GOAL:
         raise ValueError(f"unknown oracle_goal {value!r}; valid values: {list(ORACLE_GOAL)} (or None)")
-    full_state = task.task_state
+    full_parts = task.task_state_parts
 
-    def task_state(sim: BatchSim) -> np.ndarray:
-        state = full_state(sim)
+    def task_state_parts(sim: BatchSim) -> StateParts:
         if value == "hidden":
-            state[:, GOAL_STATE] = 0.0
+            seen = np.zeros((sim.num_envs, 1), bool)
         else:
             _, in_view = project_to_image(sim, sim.robot.camera, sim.mocap_pos("goal"))
-            state[~in_view, GOAL_STATE] = 0.0
-        return state
+            seen = in_view[:, None]
+        return [(name, np.where(seen, part, 0.0) if name in GOAL_PARTS else part) for name, part in full_parts(sim)]
 
-    return dataclasses.replace(task, task_state=task_state)
+    return dataclasses.replace(task, task_state_parts=task_state_parts)
 
 
 FRANKA = ReachRobot(
