@@ -7,7 +7,8 @@
 Layout: ``assets/`` (MjSpec builders: robots, shared scene, props), ``tasks/`` (one file per task family, one
 builder per family turning a per-robot parameter block into a ``TaskSpec``), ``sim.py`` (``BatchSim`` on
 ``mujoco.batch.Batch``), ``render.py`` (in-process or worker-process rendering), ``pixmc_env.py`` (the TorchRL
-env), ``factory.py`` (``make_env``), ``gym.py`` (Gymnasium registration, on import), ``constants.py``.
+env), ``state_layout.py`` (the oracle state's named parts), ``factory.py`` (``make_env``), ``gym.py`` (Gymnasium
+registration, on import), ``scripted/`` (controllers that solve the tasks from the oracle state), ``constants.py``.
 
 How to add a task (e.g. franka_pick in tasks/pick.py):
 1. Write props builders in ``assets/`` (``add_*(spec)``; give per-env randomised things a joint or a mocap
@@ -15,8 +16,9 @@ How to add a task (e.g. franka_pick in tasks/pick.py):
 2. In the family file write a builder ``<family>_task(robot)`` returning a ``TaskSpec`` (see tasks/base.py):
    ``add_robot`` (e.g. ``add_franka``), ``add_props``, ``episode_length``, ``reset_props(sim, ids, rng)``,
    ``reward_terms`` (unscaled, named as in the spec) and ``reward_scales`` (one number per term), ``success``
-   (per-step condition), ``success_rule`` (HOLD or ANY), ``failure`` (extra termination), ``task_state``
-   (oracle features after the proprio prefix; its width is read off the compiled scene). What differs between
+   (per-step condition), ``success_rule`` (HOLD or ANY), ``failure`` (extra termination), ``task_state_parts``
+   (the oracle features after the proprio prefix, as named parts: the env's ``state_layout`` is read off them on
+   the compiled scene, and the scripted controllers read the state by these names). What differs between
    robots goes into a frozen per-robot dataclass the builder takes (see ``reach.ReachRobot``).
 3. Export ``TASKS = {spec.name: spec, ...}`` from the family file and merge it in ``tasks/__init__.py``.
    Names are snake_case (robot_task): franka_reach, franka_cabinet, ..., kuka_move (also the Hydra names).

@@ -61,7 +61,7 @@ KUKA_ARM_ARMATURE = 0.05  # kg m^2; below ~0.01 the 40 Nm wrist drives chatter a
 # Allegro rotor inertias (0.0035-0.0043, index finger), which PixMC does not load (they are a comment there).
 KUKA_HAND_ARMATURE = 0.003
 
-# --- Kuka scripted grasp (ours: how the scripted controller uses the Allegro hand, scripted.AllegroGrasp) -----
+# --- Kuka scripted grasp (ours: how the scripted controller uses the Allegro hand, scripted.hands.AllegroGrasp)
 KUKA_GRASP_TILT = 0.45  # rad the palm is pitched from level: a level palm cannot reach x > 0.45 at table height
 KUKA_OPEN_FINGER = (0.0, 0.0, 0.0, 0.0)  # index/middle/ring joints 0..3 while approaching (straight)
 KUKA_OPEN_THUMB = (1.5, 0.0, 0.0, 0.3)  # thumb rotated into opposition, not flexed
