@@ -62,7 +62,7 @@ def launcher(*overrides: str):
 def test_local_launcher_runs_as_many_as_the_cores_hold(monkeypatch):
     from ttt_mc.experiments import runner
 
-    monkeypatch.setattr(runner, "available_cores", lambda: 8)
+    monkeypatch.setattr(runner, "available_cpus", lambda: 8)
     local = launcher("scale.threads=1", "scale.num_workers=2")
     assert "joblib" in local._target_ and local.n_jobs == 2  # 8 cores / (1 thread + 2 render workers)
 

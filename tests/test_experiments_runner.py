@@ -38,14 +38,14 @@ def test_run_folder_name_is_the_overrides_made_safe():
 
 
 def test_parallel_runs_divides_the_cores_by_what_one_run_uses(monkeypatch):
-    monkeypatch.setattr(runner, "available_cores", lambda: 16)
+    monkeypatch.setattr(runner, "available_cpus", lambda: 16)
     assert runner.cores_per_run(1, 1) == 1  # one render worker renders in the main process
     assert runner.cores_per_run(1, 2) == 3
     assert runner.parallel_runs(1, 1) == 16
     assert runner.parallel_runs(1, 2) == 5
     assert runner.parallel_runs(None, 2) == 1  # torch's default takes every core
     assert runner.parallel_runs(2, "auto") == 1
-    monkeypatch.setattr(runner, "available_cores", lambda: 2)
+    monkeypatch.setattr(runner, "available_cpus", lambda: 2)
     assert runner.parallel_runs(1, 2) == 1  # never zero
 
 

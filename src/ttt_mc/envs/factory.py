@@ -6,9 +6,9 @@ from collections.abc import Mapping
 
 import torch
 
+from ttt_mc.devices import available_cpus
 from ttt_mc.envs.pixmc_env import PixMCEnv
 from ttt_mc.envs.shifts import SCENE_SHIFTS
-from ttt_mc.envs.sim import available_cores
 from ttt_mc.envs.tasks import TASKS
 
 ENV_OPTIONS = ("episode_length",)  # options handled by the env itself; tasks add their own (TaskSpec.options)
@@ -84,7 +84,7 @@ def make_env(
 def resolve_cores(name: str, value: int | str) -> int:
     """A positive count, or ``"auto"``: the cores this process may use."""
     if value == "auto":
-        return available_cores()
+        return available_cpus()
     if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
         raise ValueError(f"{name} must be a positive int or 'auto', got {value!r}")
     return value

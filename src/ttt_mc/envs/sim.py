@@ -10,8 +10,6 @@ in model fields, so that every renderer sees them.
 
 from __future__ import annotations
 
-import os
-
 import mujoco
 import numpy as np
 from mujoco.batch import Batch
@@ -23,11 +21,6 @@ ARM_CONTACT_SENSOR_PREFIX = "arm_contact_"
 # userdata slot holding 1 in every healthy sim: MuJoCo's own reset after a bad qpos/qvel/qacc warning
 # (mj_resetData inside mj_step) zeroes it, which is how BatchSim sees that an env went unstable.
 STABLE_FLAG = 0
-
-
-def available_cores() -> int:
-    """CPU cores this process may run on (its affinity mask, not the machine's count)."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
 class BatchSim:

@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import hashlib
 import multiprocessing
-import os
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
+
+from ttt_mc.devices import available_cpus
 
 # Settings that change how fast a run goes, not what it computes: a grid may be continued with other values
 # (on another machine), so they neither name run folders (conf/config.yaml's exclude_keys) nor block a resume.
@@ -22,20 +23,12 @@ MAY_DIFFER_ON_RESUME = ("resume", "progress", "device", "scale.threads", "scale.
 MAX_NAME_LENGTH = 200  # file systems allow 255 bytes per folder name
 
 
-def available_cores() -> int:
-    """The cores this process may run on (the affinity mask, which a batch scheduler narrows)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not Linux
-        return os.cpu_count() or 1
-
-
 def cores_per_run(threads: int | None, num_workers: int | str) -> int:
     """Cores one run keeps busy: its torch threads plus its render worker processes (one core each).
 
     ``threads=None`` is torch's default (every core); one render worker renders in the main process.
     """
-    cores = available_cores()
+    cores = available_cpus()
     main = cores if threads is None else max(1, int(threads))
     workers = cores if num_workers == "auto" else int(num_workers)
     return main + (workers if workers > 1 else 0)
@@ -43,7 +36,7 @@ def cores_per_run(threads: int | None, num_workers: int | str) -> int:
 
 def parallel_runs(threads: int | None, num_workers: int | str) -> int:
     """How many runs the local launcher starts at once: as many as the cores hold, at least one."""
-    return max(1, available_cores() // cores_per_run(threads, num_workers))
+    return max(1, available_cpus() // cores_per_run(threads, num_workers))
 
 
 def run_folder_name(override_dirname: str) -> str:

@@ -26,6 +26,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from ttt_mc._openmp import SPIN_COUNT
+from ttt_mc.devices import available_cpus, resolve_device
 from ttt_mc.errors import ConfigError
 from ttt_mc.models.checkpoints import BUILTIN, CheckpointError, check_checkpoint
 from ttt_mc.models.mae import SIZES, ViTSize
@@ -335,10 +336,6 @@ def set_torch_threads(threads: int | None, *, pixels: bool, num_workers: int | s
         )
 
 
-def available_cpus() -> int:
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-
-
 def check_task(config: TrainConfig) -> None:
     """A known task; its scene options (``task.env``) and reward-scale names are ones that task has."""
     from ttt_mc.envs.factory import ENV_OPTIONS
@@ -407,24 +404,6 @@ def check_scale(config: TrainConfig) -> None:
         value = getattr(config.scale, name)
         if isinstance(value, int) and value > cpus:
             raise ConfigError(f"scale.{name}={value}: expected at most the {cpus} CPU cores of this machine")
-
-
-def resolve_device(name: str) -> torch.device:
-    """``auto`` picks CUDA when present, else the CPU; ``cpu``, ``cuda`` and ``cuda:N`` are checked."""
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    try:
-        device = torch.device(name)
-    except RuntimeError:
-        raise ConfigError(f"device={name!r}: expected auto, cpu, cuda or cuda:N") from None
-    if device.type not in ("cpu", "cuda"):
-        raise ConfigError(f"device={name!r}: expected auto, cpu, cuda or cuda:N")
-    if device.type == "cuda":
-        if not torch.cuda.is_available():
-            raise ConfigError(f"device={name!r}: expected auto or cpu, torch.cuda.is_available() is False")
-        if device.index is not None and device.index >= torch.cuda.device_count():
-            raise ConfigError(f"device={name!r}: expected an index below {torch.cuda.device_count()}")
-    return device
 
 
 # Values a checkpoint depends on: a resumed run must keep them (other settings may change on resume).

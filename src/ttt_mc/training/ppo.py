@@ -30,6 +30,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 from tqdm import tqdm
 
+from ttt_mc.devices import resolve_device
 from ttt_mc.evaluation.episodes import run_episodes
 from ttt_mc.models import MaskedAutoencoderViT
 from ttt_mc.training.builders import (
@@ -41,7 +42,6 @@ from ttt_mc.training.builders import (
     warm_up_decoder_if_missing,
 )
 from ttt_mc.training.config import (
-    resolve_device,
     set_torch_threads,
     total_iterations,
     ttt_steps_per_round,
