@@ -33,6 +33,12 @@ from torchrl.objectives import ClipPPOLoss  # noqa: E402
 from torchrl.objectives.value import GAE  # noqa: E402
 
 from ttt_mc._paths import config_dir  # noqa: E402
+from ttt_mc.assembly.from_config import (  # noqa: E402
+    env_from_config,
+    loss_from_config,
+    mae_from_config,
+    policy_from_config,
+)
 from ttt_mc.envs.pixmc_env import PixMCEnv  # noqa: E402
 from ttt_mc.envs.render import LocalRenderer, RenderPool  # noqa: E402
 from ttt_mc.envs.sim import BatchSim  # noqa: E402
@@ -41,12 +47,6 @@ from ttt_mc.models.policy import FrozenFeatureExtractor, GaussianActorHead  # no
 from ttt_mc.models.precision import cpu_has_fast_bf16  # noqa: E402
 from ttt_mc.training import ppo, train  # noqa: E402
 from ttt_mc.training.config import ttt_steps_per_round  # noqa: E402
-from ttt_mc.training.from_config import (  # noqa: E402
-    env_from_config,
-    loss_from_config,
-    mae_from_config,
-    policy_from_config,
-)
 from ttt_mc.ttt import TTTHook  # noqa: E402
 
 STAGES = ("render", "physics", "env (reward, obs)", "encoder", "policy", "PPO update", "TTT", "everything else")

@@ -15,7 +15,7 @@ from torchrl.modules import IndependentNormal, ProbabilisticActor
 from ttt_mc.envs import make_env
 from ttt_mc.envs.scripted import run_scripted_episode
 from ttt_mc.evaluation import ScriptedPolicy, run_episodes, wilson_interval
-from ttt_mc.evaluation.episodes import episode_quotas
+from ttt_mc.rollout.episodes import episode_quotas
 
 
 @pytest.fixture

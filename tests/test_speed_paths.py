@@ -12,10 +12,11 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from ttt_mc._paths import config_dir
+from ttt_mc.assembly import builders, from_config
 from ttt_mc.envs import make_env
 from ttt_mc.envs import render as render_module
 from ttt_mc.errors import ConfigError
-from ttt_mc.training import builders, from_config, train
+from ttt_mc.training import train
 
 
 def _forbidden(what: str):

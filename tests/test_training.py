@@ -156,7 +156,7 @@ def test_encoder_only_checkpoint_gets_a_decoder_warm_up_before_ttt(tmp_path, mon
 
 
 def test_reward_scale_overrides_reach_the_env():
-    from ttt_mc.training.builders import build_env, task_options
+    from ttt_mc.assembly.builders import build_env, task_options
 
     cfg = tiny_cfg("oracle", "task=kuka_cabinet", "task.reward_scales.open_pose_reward=1.5")
     env = build_env(
@@ -188,7 +188,7 @@ def test_task_variant_overrides_reach_the_scene(task):
 def one_loss_backward(cfg, mae, loss_term: str):
     """Collect one 8-step batch on 2 envs with ``cfg``'s policy and back-propagate one term of its PPO loss:
     (policy, batch)."""
-    from ttt_mc.training.from_config import env_from_config, loss_from_config, policy_from_config
+    from ttt_mc.assembly.from_config import env_from_config, loss_from_config, policy_from_config
 
     env = env_from_config(cfg, num_envs=2, seed=0)
     try:
@@ -223,7 +223,7 @@ def test_the_value_loss_trains_the_embedding_only_when_it_is_shared(shared):
 def test_a_run_saved_before_ppo_image_feature_existed_builds_its_cls_policy():
     from omegaconf import open_dict
 
-    from ttt_mc.training.from_config import env_from_config, policy_from_config
+    from ttt_mc.assembly.from_config import env_from_config, policy_from_config
 
     cfg = tiny_cfg("mvp")
     with open_dict(cfg):

@@ -11,8 +11,8 @@ from hydra import compose, initialize_config_dir
 from tensordict import TensorDict
 
 from ttt_mc._paths import config_dir
+from ttt_mc.assembly.builders import build_env, build_policy
 from ttt_mc.training import train
-from ttt_mc.training.builders import build_env, build_policy
 from ttt_mc.training.metrics import reward_term_means, unstable_resets
 from ttt_mc.training.ppo import evaluate_policy
 from ttt_mc.training.run_dir import curves_figure

@@ -9,9 +9,9 @@ from hydra import compose, initialize_config_dir
 from torchrl.envs import RewardSum, TransformedEnv
 
 from ttt_mc._paths import config_dir
+from ttt_mc.assembly.from_config import mae_from_config, policy_from_config
 from ttt_mc.envs import make_env
 from ttt_mc.evaluation import run_episodes
-from ttt_mc.training.from_config import mae_from_config, policy_from_config
 from ttt_mc.ttt.deployment import DeploymentTTT
 
 SETTINGS = {"every": 2, "window": 8, "steps": 1, "batch_size": 4, "mask_ratio": 0.75, "optimizer": "sgd", "lr": 1e-2}

@@ -16,12 +16,12 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from torchrl.envs import EnvBase
 
 from ttt_mc._io import atomic_write_bytes
+from ttt_mc.assembly.from_config import env_from_config, mae_from_config, policy_from_config
 from ttt_mc.devices import resolve_device
 from ttt_mc.envs.factory import ENV_OPTIONS
-from ttt_mc.evaluation.episodes import ScriptedPolicy, run_episodes
 from ttt_mc.evaluation.recording import EpisodeRecorder
 from ttt_mc.models import MaskedAutoencoderViT
-from ttt_mc.training.from_config import env_from_config, mae_from_config, policy_from_config
+from ttt_mc.rollout.episodes import ScriptedPolicy, run_episodes
 from ttt_mc.ttt import DeploymentTTT
 
 MODEL_KEYS = ("actor", "critic", "mae")

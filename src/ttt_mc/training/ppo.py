@@ -30,10 +30,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 from tqdm import tqdm
 
-from ttt_mc.devices import resolve_device
-from ttt_mc.evaluation.episodes import run_episodes
-from ttt_mc.models import MaskedAutoencoderViT
-from ttt_mc.training.builders import (
+from ttt_mc.assembly.builders import (
     PolicyModules,
     build_buffer,
     build_collector,
@@ -41,13 +38,16 @@ from ttt_mc.training.builders import (
     build_ttt_hook,
     warm_up_decoder_if_missing,
 )
+from ttt_mc.assembly.from_config import env_from_config, loss_from_config, mae_from_config, policy_from_config
+from ttt_mc.devices import resolve_device
+from ttt_mc.models import MaskedAutoencoderViT
+from ttt_mc.rollout.episodes import run_episodes
 from ttt_mc.training.config import (
     set_torch_threads,
     total_iterations,
     ttt_steps_per_round,
     validate_config,
 )
-from ttt_mc.training.from_config import env_from_config, loss_from_config, mae_from_config, policy_from_config
 from ttt_mc.training.interrupt import StopOnSignal, TrainingInterrupted
 from ttt_mc.training.metrics import iteration_row, log_row, progress_postfix
 from ttt_mc.training.run_dir import RunDir

@@ -17,11 +17,11 @@ import torch
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
+from ttt_mc.assembly.builders import random_action_frames
 from ttt_mc.envs import make_env
 from ttt_mc.models import build_mae
 from ttt_mc.pretrain.data import center_crops, load_image_pool
 from ttt_mc.pretrain.reconstruction import masked_loss, reconstruction_grid
-from ttt_mc.training.builders import random_action_frames
 from ttt_mc.ttt import TTTHook
 
 GRID_ROWS = 4

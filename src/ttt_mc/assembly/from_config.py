@@ -12,9 +12,9 @@ from torchrl.envs import EnvBase, TransformedEnv
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
+from ttt_mc.assembly.builders import PolicyModules, build_env, build_loss, build_mae_for, build_policy, task_options
 from ttt_mc.devices import resolve_device
 from ttt_mc.models import CheckpointInfo, MaskedAutoencoderViT
-from ttt_mc.training.builders import PolicyModules, build_env, build_loss, build_mae_for, build_policy, task_options
 
 
 def env_from_config(cfg: DictConfig, *, num_envs: int, seed: int) -> TransformedEnv:
