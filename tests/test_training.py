@@ -9,10 +9,11 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from ttt_mc._paths import config_dir
+from ttt_mc.assembly import builders
 from ttt_mc.errors import ConfigError
 from ttt_mc.models import build_mae
 from ttt_mc.pretrain import warmup_decoder
-from ttt_mc.training import TrainingDiverged, builders, train
+from ttt_mc.training import TrainingDiverged, train
 from ttt_mc.training import ppo as ppo_module
 from ttt_mc.training.run_dir import RunDir
 
