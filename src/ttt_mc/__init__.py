@@ -1,8 +1,16 @@
 """TTT-MC: test-time training of a masked-autoencoder vision encoder inside a pixel PPO controller.
 
-Sub-packages, imported one way only:
-``envs`` (MuJoCo PixMC tasks) and ``models`` (ViT, MAE, policy modules) know nothing of each other;
-``ttt`` (the test-time-training hook) uses ``models``; ``training`` joins all three.
+Rooms, bottom to top; each imports only rooms below it, the helpers also each other (``tests/test_import_order.py``
+checks it):
+  ``errors``, ``_io``, ``_paths``, ``_openmp``, ``devices``  helpers (``devices``: CPU cores and the torch device)
+  ``envs`` (MuJoCo PixMC tasks)  and  ``models`` (ViT, MAE, policy modules): they know nothing of each other
+  ``ttt`` (test-time training of the encoder) and ``pretrain`` (MAE pre-training): they use ``models``
+  ``rollout`` (episodes of a policy, counted fairly), ``assembly`` (builders, and a run's config mapped onto them),
+  ``probe`` (linear probes of encoder features)
+  ``training`` (the PPO loop) and ``evaluation`` (the evaluate command): they share ``rollout`` and ``assembly``
+  and never import each other
+  ``experiments`` (grids, the shift suite, tidy results, the report), then the command modules
+  (``__main__``, ``evaluate``, ``collect``, ``report``, ``shift_suite``)
 
 ``import ttt_mc`` has no side effects and imports nothing heavy: the names below load their sub-package on
 first use, so ``from ttt_mc import build_mae`` never touches MuJoCo or OpenGL.

@@ -1,4 +1,5 @@
-"""Evaluation of trained policies: episodes with intervals, deployment-time TTT, the ``evaluate`` CLI."""
+"""Evaluation of trained policies: the ``evaluate`` CLI (CSV, JSON, GIF) with deployment-time TTT; the episodes and
+their intervals come from ``ttt_mc.rollout`` (re-exported here)."""
 
 from ttt_mc.rollout.episodes import EpisodeResults, ScriptedPolicy, run_episodes, wilson_interval
 

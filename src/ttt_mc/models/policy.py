@@ -1,6 +1,6 @@
 """Policy building blocks of the pixel PPO controller (MVP's ``PixelActorCritic``), as plain ``nn.Module`` s.
 
-They are wrapped into TensorDict modules by :mod:`ttt_mc.training.builders`; keeping them key-free lets other
+They are wrapped into TensorDict modules by :mod:`ttt_mc.assembly.builders`; keeping them key-free lets other
 pipelines use them with their own key names.
 """
 
