@@ -163,4 +163,4 @@ def finger_wall_flex(model: mujoco.MjModel, robot: RobotDescription, reach: floa
     return float(flexes[int(np.argmin(errors))])
 
 
-Hand = ParallelGripper | AllegroGrasp
+Hand = ParallelGripper | AllegroGrasp  # what the grasping policies take: a hand model of either robot
