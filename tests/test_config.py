@@ -303,7 +303,7 @@ def test_the_parameter_count_built_on_meta_is_the_real_models(encoder, image_siz
 def test_the_paper_estimate_covers_the_measured_peak(monkeypatch):
     """``benchmarks/soak.py --peak`` on a 2-core machine, ``scale=paper`` with a TTT round: 8,193 MiB in the main
     process and 1,328 MiB per render worker, 10,849 MiB with two workers (the estimate said 7,396)."""
-    monkeypatch.setattr(memory_module, "available_cores", lambda: 2)
+    monkeypatch.setattr(memory_module, "available_cpus", lambda: 2)
     paper = validate_config(composed("scale=paper", "method=ttt", "method.ttt.every_k=1", tiny=False))
     estimate = estimate_memory(paper)
     assert sum(estimate.parts.values()) >= (8193 + 2 * 1328) * 2**20

@@ -9,10 +9,11 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from ttt_mc._paths import config_dir
+from ttt_mc.assembly import builders
 from ttt_mc.errors import ConfigError
 from ttt_mc.models import build_mae
 from ttt_mc.pretrain import warmup_decoder
-from ttt_mc.training import TrainingDiverged, builders, train
+from ttt_mc.training import TrainingDiverged, train
 from ttt_mc.training import ppo as ppo_module
 from ttt_mc.training.config import validate_config
 from ttt_mc.training.run_dir import RunDir
@@ -157,7 +158,7 @@ def test_encoder_only_checkpoint_gets_a_decoder_warm_up_before_ttt(tmp_path, mon
 
 
 def test_reward_scale_overrides_reach_the_env():
-    from ttt_mc.training.builders import build_env, task_options
+    from ttt_mc.assembly.builders import build_env, task_options
 
     cfg = tiny_cfg("oracle", "task=kuka_cabinet", "task.reward_scales.open_pose_reward=1.5")
     env = build_env(
@@ -189,7 +190,7 @@ def test_task_variant_overrides_reach_the_scene(task):
 def one_loss_backward(cfg, mae, loss_term: str):
     """Collect one 8-step batch on 2 envs with ``cfg``'s policy and back-propagate one term of its PPO loss:
     (policy, batch)."""
-    from ttt_mc.training.from_config import env_from_config, loss_from_config, policy_from_config
+    from ttt_mc.assembly.from_config import env_from_config, loss_from_config, policy_from_config
 
     env = env_from_config(cfg, num_envs=2, seed=0)
     try:
@@ -224,7 +225,7 @@ def test_the_value_loss_trains_the_embedding_only_when_it_is_shared(shared):
 def test_a_run_saved_before_ppo_image_feature_existed_builds_its_cls_policy():
     from omegaconf import open_dict
 
-    from ttt_mc.training.from_config import env_from_config, policy_from_config
+    from ttt_mc.assembly.from_config import env_from_config, policy_from_config
 
     cfg = tiny_cfg("mvp")
     with open_dict(cfg):

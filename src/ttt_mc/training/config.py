@@ -20,7 +20,7 @@ import torch
 from omegaconf import DictConfig
 
 from ttt_mc._openmp import SPIN_COUNT
-from ttt_mc.envs.sim import available_cores
+from ttt_mc.devices import available_cpus, resolve_device
 from ttt_mc.envs.task_config import TaskConfig
 from ttt_mc.errors import ConfigError
 from ttt_mc.models.checkpoints import CheckpointError, check_checkpoint
@@ -257,29 +257,11 @@ def check_scale(config: TrainConfig) -> None:
         raise ConfigError(
             f"ppo.minibatches={config.ppo.minibatches}: expected a divisor of scale.num_envs x scale.horizon = {frames}"
         )
-    cpus = available_cores()
+    cpus = available_cpus()
     for name in ("num_workers", "physics_threads", "threads"):
         value = getattr(config.scale, name)
         if isinstance(value, int) and value > cpus:
             raise ConfigError(f"scale.{name}={value}: expected at most the {cpus} CPU cores of this machine")
-
-
-def resolve_device(name: str) -> torch.device:
-    """``auto`` picks CUDA when present, else the CPU; ``cpu``, ``cuda`` and ``cuda:N`` are checked."""
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    try:
-        device = torch.device(name)
-    except RuntimeError:
-        raise ConfigError(f"device={name!r}: expected auto, cpu, cuda or cuda:N") from None
-    if device.type not in ("cpu", "cuda"):
-        raise ConfigError(f"device={name!r}: expected auto, cpu, cuda or cuda:N")
-    if device.type == "cuda":
-        if not torch.cuda.is_available():
-            raise ConfigError(f"device={name!r}: expected auto or cpu, torch.cuda.is_available() is False")
-        if device.index is not None and device.index >= torch.cuda.device_count():
-            raise ConfigError(f"device={name!r}: expected an index below {torch.cuda.device_count()}")
-    return device
 
 
 def validate_config(cfg: DictConfig | Mapping) -> TrainConfig:

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import torch
 
-from ttt_mc.envs.sim import available_cores
+from ttt_mc.devices import available_cpus
 from ttt_mc.errors import ConfigError
 from ttt_mc.models import build_mae
 from ttt_mc.models.mae import SIZES, ViTSize
@@ -72,7 +72,7 @@ def vit_activation_bytes(size: ViTSize, image_size: int, images: int, mask_ratio
 
 def render_worker_bytes(num_envs: int, num_workers: int | str, frame_bytes: int) -> int:
     """The render worker processes of one env of ``num_envs``: none when it renders in this process."""
-    workers = min(available_cores() if num_workers == "auto" else num_workers, num_envs)
+    workers = min(available_cpus() if num_workers == "auto" else num_workers, num_envs)
     if workers <= 1:
         return 0
     share = math.ceil(num_envs / workers)

@@ -13,9 +13,10 @@ from torchrl.envs import EnvBase, TransformedEnv
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
+from ttt_mc.assembly.builders import PolicyModules, build_env, build_loss, build_mae_for, build_policy, task_options
+from ttt_mc.devices import resolve_device
 from ttt_mc.models import CheckpointInfo, MaskedAutoencoderViT
-from ttt_mc.training.builders import PolicyModules, build_env, build_loss, build_mae_for, build_policy, task_options
-from ttt_mc.training.config import TrainConfig, resolve_device
+from ttt_mc.training.config import TrainConfig
 
 RunConfig = TrainConfig | DictConfig
 
