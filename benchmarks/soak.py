@@ -72,9 +72,9 @@ def config(overrides: list[str]):
 
 
 def soak(method: str, iterations: int, warmup: int) -> float:
+    from ttt_mc.assembly.config import validate_config
+    from ttt_mc.assembly.run_dir import RunDir
     from ttt_mc.training import ppo
-    from ttt_mc.training.config import validate_config
-    from ttt_mc.training.run_dir import RunDir
 
     samples: dict[int, int] = {}
 
@@ -110,9 +110,9 @@ def soak(method: str, iterations: int, warmup: int) -> float:
 
 def one_iteration(scale: str) -> None:
     """Child process of ``--peak``: one iteration of ``scale`` with TTT on it; prints its peak RSS."""
+    from ttt_mc.assembly.config import validate_config
+    from ttt_mc.assembly.memory import estimate_memory
     from ttt_mc.training import train
-    from ttt_mc.training.config import validate_config
-    from ttt_mc.training.memory import estimate_memory
 
     cfg = config([f"scale={scale}", "scale.iterations=1", "method=ttt", "method.ttt.every_k=1"])
     estimate = sum(estimate_memory(validate_config(cfg)).parts.values())

@@ -33,6 +33,7 @@ from torchrl.objectives import ClipPPOLoss  # noqa: E402
 from torchrl.objectives.value import GAE  # noqa: E402
 
 from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir  # noqa: E402
+from ttt_mc.assembly.config import validate_config  # noqa: E402
 from ttt_mc.assembly.from_config import (  # noqa: E402
     env_from_config,
     loss_from_config,
@@ -46,7 +47,6 @@ from ttt_mc.models.mae import vit_size  # noqa: E402
 from ttt_mc.models.policy import FrozenFeatureExtractor, GaussianActorHead  # noqa: E402
 from ttt_mc.models.precision import cpu_has_fast_bf16  # noqa: E402
 from ttt_mc.training import ppo, train  # noqa: E402
-from ttt_mc.training.config import validate_config  # noqa: E402
 from ttt_mc.ttt import TTTHook  # noqa: E402
 
 STAGES = ("render", "physics", "env (reward, obs)", "encoder", "policy", "PPO update", "TTT", "everything else")

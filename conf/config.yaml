@@ -47,5 +47,5 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        # the settings a resume may change (ttt_mc.training.run_dir.MAY_DIFFER_ON_RESUME) do not name a run folder
+        # the settings a resume may change (ttt_mc.assembly.run_dir.MAY_DIFFER_ON_RESUME) do not name a run folder
         exclude_keys: [experiment, resume, progress, device, scale.threads, scale.num_workers, scale.physics_threads, scale.iterations]

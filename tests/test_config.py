@@ -17,11 +17,11 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from ttt_mc._paths import config_dir
+from ttt_mc.assembly import memory as memory_module
+from ttt_mc.assembly.config import TrainConfig, validate_config
+from ttt_mc.assembly.memory import estimate_memory
 from ttt_mc.errors import ConfigError
 from ttt_mc.models import build_mae
-from ttt_mc.training import memory as memory_module
-from ttt_mc.training.config import TrainConfig, validate_config
-from ttt_mc.training.memory import estimate_memory
 
 TINY = [
     "method=ttt",

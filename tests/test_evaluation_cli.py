@@ -14,12 +14,12 @@ from omegaconf import OmegaConf
 from PIL import Image
 
 from ttt_mc._paths import config_dir
+from ttt_mc.assembly.config import validate_config
 from ttt_mc.envs import make_env
 from ttt_mc.envs.scripted import run_scripted_episode
 from ttt_mc.evaluate import main as evaluate_main
 from ttt_mc.evaluation.evaluate import set_scene_options
 from ttt_mc.training import train
-from ttt_mc.training.config import validate_config
 
 QUICK = ["episodes=3", "num_envs=2", "task.env.episode_length=6", "gif.size=48"]
 

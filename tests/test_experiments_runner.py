@@ -12,10 +12,10 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
+from ttt_mc.assembly.run_dir import RunDir
 from ttt_mc.experiments import runner
 from ttt_mc.experiments.collect import collect, read_csv
 from ttt_mc.experiments.report import write_report
-from ttt_mc.training.run_dir import RunDir
 
 GRID = [
     "method=oracle",

@@ -11,6 +11,7 @@ from omegaconf import OmegaConf
 
 from ttt_mc._cli import typed_settings
 from ttt_mc._paths import config_dir
+from ttt_mc.assembly.config import validate_config
 from ttt_mc.envs.shifts import SHIFT_VALUES
 from ttt_mc.evaluation.settings import EvaluateSettings, EvaluationError, evaluation_overrides
 from ttt_mc.experiments.collect import collect
@@ -18,7 +19,6 @@ from ttt_mc.experiments.report import write_report
 from ttt_mc.experiments.shift_suite import finished_runs, run_suite, suite_jobs
 from ttt_mc.shift_suite import main as suite_main
 from ttt_mc.training import train
-from ttt_mc.training.config import validate_config
 
 QUICK = ["episodes=2", "num_envs=2", "task.env.episode_length=4", "gif.enabled=false"]
 

@@ -14,8 +14,8 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from ttt_mc._paths import config_dir
+from ttt_mc.assembly.config import validate_config
 from ttt_mc.training import train
-from ttt_mc.training.config import validate_config
 
 LEARNING_PRESET = [
     "method=oracle",

@@ -161,7 +161,7 @@ def test_the_probe_takes_every_ttt_option_of_the_method():
 
 def test_probe_ttt_block_states_the_steps_of_a_cpu_long_run():
     """conf/probe.yaml's comment says how many rounds and steps a scale=cpu_long run's TTT takes: check it."""
-    from ttt_mc.training.config import ttt_steps_per_round
+    from ttt_mc.assembly.config import ttt_steps_per_round
 
     method = OmegaConf.load(config_dir() / "method" / "ttt.yaml").ttt
     scale = OmegaConf.load(config_dir() / "scale" / "cpu_long.yaml")

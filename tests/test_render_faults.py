@@ -195,9 +195,9 @@ def test_training_stops_when_a_worker_dies_mid_run(tmp_path, monkeypatch):
     from hydra import compose, initialize_config_dir
 
     from ttt_mc._paths import config_dir
+    from ttt_mc.assembly.config import validate_config
     from ttt_mc.envs.render import RenderPool
     from ttt_mc.training import train
-    from ttt_mc.training.config import validate_config
 
     pools, calls = [], []
     original = RenderPool.render

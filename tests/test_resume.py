@@ -18,10 +18,10 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from ttt_mc._paths import config_dir
+from ttt_mc.assembly.config import TrainConfig, validate_config
+from ttt_mc.assembly.run_dir import RunDir
 from ttt_mc.training import train
-from ttt_mc.training.config import TrainConfig, validate_config
 from ttt_mc.training.metrics import TIMING_COLUMNS
-from ttt_mc.training.run_dir import RunDir
 
 ITERATIONS = 6
 TINY = [

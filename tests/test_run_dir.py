@@ -12,12 +12,12 @@ from omegaconf import OmegaConf
 from ttt_mc.__main__ import compose_command_line
 from ttt_mc._io import atomic_torch_save
 from ttt_mc._paths import config_dir
+from ttt_mc.assembly import run_dir as run_dir_module
+from ttt_mc.assembly.config import validate_config
+from ttt_mc.assembly.run_dir import MAY_DIFFER_ON_RESUME, PROGRESS_FILE, RunDir
 from ttt_mc.errors import ConfigError
 from ttt_mc.experiments.runner import skip_or_resume
-from ttt_mc.training import run_dir as run_dir_module
 from ttt_mc.training import train
-from ttt_mc.training.config import validate_config
-from ttt_mc.training.run_dir import MAY_DIFFER_ON_RESUME, PROGRESS_FILE, RunDir
 
 TINY = ["scale.num_envs=2", "scale.horizon=4", "scale.image_size=32", "scale.num_workers=1", "scale.iterations=4"]
 

@@ -13,11 +13,11 @@ from hydra import compose, initialize_config_dir
 
 from ttt_mc._paths import config_dir
 from ttt_mc.assembly import builders, from_config
+from ttt_mc.assembly.config import validate_config
 from ttt_mc.envs import make_env
 from ttt_mc.envs import render as render_module
 from ttt_mc.errors import ConfigError
 from ttt_mc.training import train
-from ttt_mc.training.config import validate_config
 
 
 def _forbidden(what: str):
@@ -121,7 +121,7 @@ def test_cached_features_equal_the_straightforward_path():
 
 
 def test_ttt_steps_epoch_is_one_pass_over_the_collected_batch():
-    from ttt_mc.training.config import ttt_steps_per_round, validate_config
+    from ttt_mc.assembly.config import ttt_steps_per_round, validate_config
 
     with initialize_config_dir(str(config_dir()), version_base=None):
         cpu = compose("config", overrides=["method=ttt"])
@@ -136,7 +136,7 @@ def test_ttt_steps_epoch_is_one_pass_over_the_collected_batch():
 
 
 def test_spinning_torch_threads_beside_render_workers_are_warned_about(monkeypatch):
-    from ttt_mc.training.config import set_torch_threads
+    from ttt_mc.assembly.config import set_torch_threads
 
     with initialize_config_dir(str(config_dir()), version_base=None):
         cfg = compose("config", overrides=["method=mvp", "scale.threads=2", "scale.num_workers=2"])

@@ -10,13 +10,13 @@ from hydra import compose, initialize_config_dir
 
 from ttt_mc._paths import config_dir
 from ttt_mc.assembly import builders
+from ttt_mc.assembly.config import validate_config
+from ttt_mc.assembly.run_dir import RunDir
 from ttt_mc.errors import ConfigError
 from ttt_mc.models import build_mae
 from ttt_mc.pretrain import warmup_decoder
 from ttt_mc.training import TrainingDiverged, train
 from ttt_mc.training import ppo as ppo_module
-from ttt_mc.training.config import validate_config
-from ttt_mc.training.run_dir import RunDir
 
 TINY = [
     "task=franka_reach",

@@ -151,7 +151,7 @@ def test_state_dict_round_trip_restores_optimizer_values_and_generator():
 def test_defaults_equal_the_method_config():
     """The hook's default settings are conf/method/ttt.yaml's at the CPU preset (``steps: epoch`` = one pass over
     its batch)."""
-    from ttt_mc.training.config import ttt_steps_per_round
+    from ttt_mc.assembly.config import ttt_steps_per_round
 
     ttt = OmegaConf.to_container(OmegaConf.load(TTT_YAML).ttt)
     cpu = OmegaConf.load(TTT_YAML.parents[1] / "scale" / "cpu.yaml")

@@ -13,10 +13,10 @@ from torch import nn
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from ttt_mc._paths import config_dir
+from ttt_mc.assembly.config import TTTConfig, validate_config
 from ttt_mc.errors import ConfigError
 from ttt_mc.models import build_mae, normalize_pixels
 from ttt_mc.models.mae import NORM_PIX_EPS
-from ttt_mc.training.config import TTTConfig, validate_config
 from ttt_mc.ttt import DeploymentTTT, TTTHook, TTTSettings
 from ttt_mc.ttt.settings import VARIANT_DEFAULTS
 

@@ -2,10 +2,13 @@
 
 Rooms, bottom to top; each imports only rooms below it, the helpers also each other (``tests/test_import_order.py``
 checks it):
-  ``errors``, ``_io``, ``_paths``, ``_openmp``, ``devices``  helpers (``devices``: CPU cores and the torch device)
+  ``errors``, ``_io``, ``_paths``, ``_openmp``, ``_cli``, ``devices``, ``typed_config``  helpers (``_cli``: the
+  command lines' composition and one-line errors; ``devices``: CPU cores and the torch device; ``typed_config``:
+  a Hydra config read into dataclasses)
   ``envs`` (MuJoCo PixMC tasks)  and  ``models`` (ViT, MAE, policy modules): they know nothing of each other
   ``ttt`` (test-time training of the encoder) and ``pretrain`` (MAE pre-training): they use ``models``
-  ``rollout`` (episodes of a policy, counted fairly), ``assembly`` (builders, and a run's config mapped onto them),
+  ``rollout`` (episodes of a policy, counted fairly), ``assembly`` (a run's typed config, memory estimate and run
+  folder, the builders, and the config mapped onto them),
   ``probe`` (linear probes of encoder features)
   ``training`` (the PPO loop) and ``evaluation`` (the evaluate command): they share ``rollout`` and ``assembly``
   and never import each other

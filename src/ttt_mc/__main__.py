@@ -2,7 +2,7 @@
 
 ``resume=RUN_FOLDER`` continues a run with the configuration saved in that folder; overrides given with it
 are applied on top and may change only speed settings and ``scale.iterations`` (``scale.iterations=300``;
-:data:`ttt_mc.training.run_dir.MAY_DIFFER_ON_RESUME`); group choices (``task=...``) must match the saved run.
+:data:`ttt_mc.assembly.run_dir.MAY_DIFFER_ON_RESUME`); group choices (``task=...``) must match the saved run.
 
 The command line is composed and validated before Hydra creates the run folder (:mod:`ttt_mc._cli`), so bad
 input (an unknown name, a value of the wrong type or range, a missing or foreign checkpoint, a run that cannot
@@ -39,7 +39,7 @@ def resumed_config(cfg: DictConfig, overrides: list[str]) -> DictConfig:
     A setting added to ttt_mc after the run was saved (outside the task, method and encoder groups, which the
     run's own choice decides) takes its default from ``cfg``, the behaviour the run had, so older run folders
     stay resumable."""
-    from ttt_mc.training.run_dir import RunDir
+    from ttt_mc.assembly.run_dir import RunDir
 
     saved = RunDir(cfg.resume).resumable_config()
     dotted = []
@@ -53,7 +53,7 @@ def resumed_config(cfg: DictConfig, overrides: list[str]) -> DictConfig:
                     f"{key}={value}: expected {saved[key].name}, the {key} of the run in resume={cfg.resume!r}"
                 )
             continue
-        dotted.append(f"{key}={value}")  # checked against the run by ttt_mc.training.run_dir.check_resume
+        dotted.append(f"{key}={value}")  # checked against the run by ttt_mc.assembly.run_dir.check_resume
     defaults = OmegaConf.masked_copy(cfg, [key for key in cfg if key not in RUN_GROUPS])
     merged = OmegaConf.merge(defaults, saved, OmegaConf.from_dotlist(dotted))
     merged.resume = cfg.resume
@@ -68,15 +68,15 @@ def compose_command_line(overrides: list[str]) -> DictConfig:
 
 def check_command_line(arguments: list[str]) -> None:
     """Validate a plain run's configuration."""
-    from ttt_mc.training.config import validate_config
+    from ttt_mc.assembly.config import validate_config
 
     validate_config(compose_command_line(arguments))
 
 
 @hydra.main(config_path=str(config_dir()), config_name="config", version_base=HYDRA_VERSION_BASE)
 def train_app(cfg: DictConfig) -> None:
+    from ttt_mc.assembly.config import validate_config
     from ttt_mc.training import TrainingInterrupted, train  # heavy imports after Hydra has parsed the command line
-    from ttt_mc.training.config import validate_config
     from ttt_mc.training.summary import run_summary
 
     run_dir = HydraConfig.get().runtime.output_dir

@@ -14,9 +14,9 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from ttt_mc.assembly.builders import PolicyModules, build_env, build_loss, build_mae_for, build_policy, task_options
+from ttt_mc.assembly.config import TrainConfig
 from ttt_mc.devices import resolve_device
 from ttt_mc.models import CheckpointInfo, MaskedAutoencoderViT
-from ttt_mc.training.config import TrainConfig
 
 RunConfig = TrainConfig | DictConfig
 

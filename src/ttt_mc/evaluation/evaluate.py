@@ -20,6 +20,7 @@ from torchrl.envs import EnvBase
 
 from ttt_mc._io import atomic_write_bytes
 from ttt_mc.assembly.from_config import env_from_config, mae_from_config, policy_from_config
+from ttt_mc.assembly.run_dir import CONFIG_FILE, RunDir, read_checkpoint
 from ttt_mc.devices import resolve_device
 from ttt_mc.envs.factory import ENV_OPTIONS
 from ttt_mc.errors import ConfigError
@@ -27,7 +28,6 @@ from ttt_mc.evaluation.recording import EpisodeRecorder
 from ttt_mc.evaluation.settings import EvaluateSettings, EvaluationError
 from ttt_mc.models import MaskedAutoencoderViT
 from ttt_mc.rollout.episodes import ScriptedPolicy, run_episodes
-from ttt_mc.training.run_dir import CONFIG_FILE, RunDir, read_checkpoint
 from ttt_mc.ttt import DeploymentTTT, TTTSettings
 
 MODEL_KEYS = ("actor", "critic", "mae")

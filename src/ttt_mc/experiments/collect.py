@@ -28,7 +28,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from ttt_mc._io import atomic_write_bytes
-from ttt_mc.training.run_dir import CONFIG_FILE, EVAL_DIR, METRICS_FILE, RunDir
+from ttt_mc.assembly.run_dir import CONFIG_FILE, EVAL_DIR, METRICS_FILE, RunDir
 
 TIDY_FILE = "results.csv"
 # column -> where a run's config keeps it (the first key present wins: scene options may live in task.env).

@@ -65,11 +65,11 @@ def skip_or_resume(cfg: DictConfig, run_dir: str | Path) -> DictConfig | None:
     A checkpoint short of the last iteration resumes (``cfg.resume`` set to the folder); a folder without a
     checkpoint (never started, or cut off before its first checkpoint) trains from the start. A folder that
     was trained with other settings is refused rather than mixed (the settings a resume may change are
-    :data:`~ttt_mc.training.run_dir.MAY_DIFFER_ON_RESUME`, as for ``resume=``): name the sweep differently or
+    :data:`~ttt_mc.assembly.run_dir.MAY_DIFFER_ON_RESUME`, as for ``resume=``): name the sweep differently or
     delete it.
     """
-    from ttt_mc.training.config import total_iterations
-    from ttt_mc.training.run_dir import RunDir, resume_differences
+    from ttt_mc.assembly.config import total_iterations
+    from ttt_mc.assembly.run_dir import RunDir, resume_differences
 
     run = RunDir(run_dir)
     reached = run.iteration()

@@ -19,10 +19,10 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from ttt_mc._cli import typed
+from ttt_mc.assembly.run_dir import RunDir
 from ttt_mc.evaluation.evaluate import evaluate, summary_path
 from ttt_mc.evaluation.settings import ADAPT_MODES, EvaluateSettings, EvaluationError, TaskSelection
 from ttt_mc.experiments.collect import find_runs
-from ttt_mc.training.run_dir import RunDir
 
 BREADTHS = ("all", "first")
 
@@ -73,7 +73,7 @@ class SuiteJob:
 def finished_runs(sweep: Path) -> list[Path]:
     """Run folders below ``sweep`` whose checkpoint reached the run's last iteration, seed by seed (as the grid
     runs), so that a suite stopped half-way has evaluated every method on the same seeds."""
-    from ttt_mc.training.config import total_iterations
+    from ttt_mc.assembly.config import total_iterations
 
     runs = []
     for run in find_runs(sweep):

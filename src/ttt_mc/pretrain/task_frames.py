@@ -1,7 +1,7 @@
 """Pre-training on a task's own wrist frames (``python -m ttt_mc.pretrain data.task=franka_reach``).
 
-The frames are rendered here, as the probe renders its own (``probe/frames.py``: scripted reaching mixed with
-uniform random actions, per env and step; one frame per env every few steps), but from env seeds that neither the
+The frames are rendered here, as the probe renders its own (``envs/scripted/rollout.py``: scripted reaching mixed
+with uniform random actions, per env and step; one frame per env every few steps), but from env seeds that neither the
 probe (``seed + 1``, ``seed + 2``, seed 0) nor evaluation (training's ``seed + 1_000_003``, the evaluation CLI's
 1000) uses, so that an encoder pre-trained on them is probed and evaluated on frames it has not seen.
 
@@ -18,8 +18,8 @@ from __future__ import annotations
 import torch
 
 from ttt_mc.envs import make_env
+from ttt_mc.envs.scripted import scripted_random_rollout
 from ttt_mc.envs.tasks import TASKS
-from ttt_mc.probe.frames import scripted_random_rollout
 
 TASK_FRAME_SEED_OFFSET = 7_000_000  # env seed = this + train.seed: apart from the probe's and evaluation's seeds
 TASK_FRAME_ENVS = 16  # as the probe: envs stepped together

@@ -36,14 +36,14 @@ from ttt_mc.assembly.builders import (
     build_logger,
     warm_up_decoder_if_missing,
 )
+from ttt_mc.assembly.config import TrainConfig, set_torch_threads, total_iterations
 from ttt_mc.assembly.from_config import env_from_config, loss_from_config, mae_from_config, policy_from_config
+from ttt_mc.assembly.run_dir import RunDir
 from ttt_mc.devices import resolve_device
 from ttt_mc.models import MaskedAutoencoderViT
 from ttt_mc.rollout.episodes import run_episodes
-from ttt_mc.training.config import TrainConfig, set_torch_threads, total_iterations
 from ttt_mc.training.interrupt import StopOnSignal, TrainingInterrupted
 from ttt_mc.training.metrics import iteration_row, log_row, progress_postfix
-from ttt_mc.training.run_dir import RunDir
 from ttt_mc.training.state import TrainState
 from ttt_mc.ttt import TTTHook
 
@@ -277,7 +277,7 @@ def train_iteration(t: Training, cfg: TrainConfig, state: TrainState, batches: I
 def train(cfg: TrainConfig, run_dir: str | Path) -> list[dict]:
     """Train ``cfg.method`` on ``cfg.task``; write config, metrics, checkpoints and curves into ``run_dir``.
 
-    ``cfg`` is the typed config that :func:`~ttt_mc.training.config.validate_config` reads from a composed Hydra
+    ``cfg`` is the typed config that :func:`~ttt_mc.assembly.config.validate_config` reads from a composed Hydra
     config (the command line does so before a run folder exists). ``cfg.resume``: continue the run whose
     checkpoint is in ``run_dir``, exactly where it stopped. SIGINT or SIGTERM stop after the iteration in
     progress, checkpoint it and raise :class:`TrainingInterrupted`.

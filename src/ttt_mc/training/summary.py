@@ -15,7 +15,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from ttt_mc.training.run_dir import CURVES_FILE, METRICS_FILE
+from ttt_mc.assembly.run_dir import CURVES_FILE, METRICS_FILE
 
 FIGURES_FILE = Path(__file__).with_name("committed_figures.yaml")
 METHOD_ORDER = ("oracle", "mvp", "ttt")

@@ -20,7 +20,7 @@ from ttt_mc.models import build_mae
 from ttt_mc.models.mae import SIZES, ViTSize
 
 if TYPE_CHECKING:
-    from ttt_mc.training.config import TrainConfig
+    from ttt_mc.assembly.config import TrainConfig
 
 MEMORY_HEADROOM = 0.9  # refuse a run whose estimate exceeds this fraction of the free memory
 # One spawned render process: interpreter, torch, MuJoCo and its GL context (VmRSS 514 MB with 8 envs at 64 px)

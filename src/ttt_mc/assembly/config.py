@@ -3,7 +3,7 @@
 :func:`validate_config` reads a composed config into :class:`TrainConfig` (:func:`ttt_mc.typed_config.typed_config`:
 types, missing values, unknown keys and each field's range), then checks what the values must agree on (task scene
 options, reward terms, minibatches, the encoder's patch size and checkpoint, the device, the CPUs, the run folder
-of ``resume``) and whether the run fits in memory (:mod:`ttt_mc.training.memory`). Every failure is one
+of ``resume``) and whether the run fits in memory (:mod:`ttt_mc.assembly.memory`). Every failure is one
 :class:`ConfigError` line naming the key, the value and what was expected. The defaults live in ``conf/``; a key
 added there needs its field here (unknown keys are refused, so a typo never passes silently).
 """
@@ -20,6 +20,8 @@ import torch
 from omegaconf import DictConfig
 
 from ttt_mc._openmp import SPIN_COUNT
+from ttt_mc.assembly.memory import check_memory
+from ttt_mc.assembly.run_dir import check_resume
 from ttt_mc.devices import available_cpus, resolve_device
 from ttt_mc.envs.task_config import TaskConfig
 from ttt_mc.errors import ConfigError
@@ -27,8 +29,6 @@ from ttt_mc.models.checkpoints import CheckpointError, check_checkpoint
 from ttt_mc.models.encoder_config import EncoderConfig
 from ttt_mc.models.mae import SIZES
 from ttt_mc.models.policy import IMAGE_FEATURES
-from ttt_mc.training.memory import check_memory
-from ttt_mc.training.run_dir import check_resume
 from ttt_mc.ttt.settings import VARIANT_DEFAULTS, TTTSettings
 from ttt_mc.typed_config import (
     MAX_COUNT,
