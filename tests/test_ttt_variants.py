@@ -283,3 +283,18 @@ def test_the_training_loop_builds_its_hook_with_the_methods_variant():
     plain_settings = validate_config(saved_before_the_variants).ttt_settings()
     plain = TTTHook(tiny_mae(), pixel_buffer(), plain_settings, autocast=False)
     assert plain.adaptation.variant.reference is None and len(plain.adaptation.variant.fixed) == 0
+
+
+def test_evaluation_builds_its_deployment_adapter_with_the_adapt_blocks_variant():
+    from ttt_mc._cli import typed_settings
+    from ttt_mc.evaluation.evaluate import deployment_adapter
+    from ttt_mc.evaluation.settings import EvaluateSettings
+
+    overrides = ["adapt.mode=online", "adapt.trainable=norms", "adapt.anchor=weights", "adapt.anchor_weight=2.0"]
+    adapter = deployment_adapter(typed_settings("evaluate", overrides, EvaluateSettings), tiny_mae(), autocast=False)
+    variant = adapter.adaptation.variant
+    assert (variant.anchor, variant.anchor_weight, variant.reference is not None) == ("weights", 2.0, True)
+    assert {name for name, _ in variant.adapted} == {n for n, _ in tiny_mae().encoder.named_parameters() if "norm" in n}
+    bad = typed_settings("evaluate", ["adapt.mode=online", "adapt.anchor=l2"], EvaluateSettings)
+    with pytest.raises(ConfigError, match=r"^adapt.anchor='l2': expected one of none, weights, features$"):
+        deployment_adapter(bad, tiny_mae(), autocast=False)
