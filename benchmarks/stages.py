@@ -33,6 +33,13 @@ from torchrl.objectives import ClipPPOLoss  # noqa: E402
 from torchrl.objectives.value import GAE  # noqa: E402
 
 from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir  # noqa: E402
+from ttt_mc.assembly.config import validate_config  # noqa: E402
+from ttt_mc.assembly.from_config import (  # noqa: E402
+    env_from_config,
+    loss_from_config,
+    mae_from_config,
+    policy_from_config,
+)
 from ttt_mc.envs.pixmc_env import PixMCEnv  # noqa: E402
 from ttt_mc.envs.render import LocalRenderer, RenderPool  # noqa: E402
 from ttt_mc.envs.sim import BatchSim  # noqa: E402
@@ -40,13 +47,6 @@ from ttt_mc.models.mae import vit_size  # noqa: E402
 from ttt_mc.models.policy import FrozenFeatureExtractor, GaussianActorHead  # noqa: E402
 from ttt_mc.models.precision import cpu_has_fast_bf16  # noqa: E402
 from ttt_mc.training import ppo, train  # noqa: E402
-from ttt_mc.training.config import ttt_steps_per_round  # noqa: E402
-from ttt_mc.training.from_config import (  # noqa: E402
-    env_from_config,
-    loss_from_config,
-    mae_from_config,
-    policy_from_config,
-)
 from ttt_mc.ttt import TTTHook  # noqa: E402
 
 STAGES = ("render", "physics", "env (reward, obs)", "encoder", "policy", "PPO update", "TTT", "everything else")
@@ -113,7 +113,7 @@ def timed_run(cfg: DictConfig) -> tuple[list[dict], dict[str, float]]:
     """Train ``cfg`` with stage timers; returns the metric rows and seconds per iteration of each stage."""
     timers = StageTimers()
     with tempfile.TemporaryDirectory() as run_dir, timers.installed():
-        rows = train(cfg, run_dir)
+        rows = train(validate_config(cfg), run_dir)
     n = len(rows)
     loop = {key: sum(row[key] for row in rows) / n for key in ("collect_s", "update_s", "ttt_s")}
     in_update = ("loss", "gae", "next_features")
@@ -204,18 +204,7 @@ def ttt_round_alone(cfg: DictConfig, mae, pixels: torch.Tensor) -> float:
     frames = cfg.scale.num_envs * cfg.scale.horizon
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(frames))
     buffer.extend(TensorDict({"pixels": pixels[torch.randint(len(pixels), (frames,))]}, batch_size=[frames]))
-    ttt = cfg.method.ttt
-    hook = TTTHook(
-        mae,
-        buffer,
-        every_k=1,
-        steps=ttt_steps_per_round(ttt.steps, frames, ttt.batch_size),
-        batch_size=ttt.batch_size,
-        mask_ratio=ttt.mask_ratio,
-        optimizer=ttt.optimizer,
-        lr=ttt.lr,
-        autocast=cfg.autocast,
-    )
+    hook = TTTHook(mae, buffer, validate_config(cfg).ttt_settings(), autocast=cfg.autocast)
     return time_per_call(hook.adapt, 1)
 
 

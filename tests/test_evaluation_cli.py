@@ -14,6 +14,7 @@ from omegaconf import OmegaConf
 from PIL import Image
 
 from ttt_mc._paths import config_dir
+from ttt_mc.assembly.config import validate_config
 from ttt_mc.envs import make_env
 from ttt_mc.envs.scripted import run_scripted_episode
 from ttt_mc.evaluate import main as evaluate_main
@@ -36,7 +37,7 @@ def main(argv: list[str]) -> int:
 def trained_run(tmp_path_factory, tiny_reach_run):
     run = tmp_path_factory.mktemp("run")
     with initialize_config_dir(str(config_dir()), version_base=None):
-        train(compose("config", overrides=["method=ttt", *tiny_reach_run]), run)
+        train(validate_config(compose("config", overrides=["method=ttt", *tiny_reach_run])), run)
     return run
 
 

@@ -11,6 +11,7 @@ from omegaconf import OmegaConf
 
 from ttt_mc._cli import typed_settings
 from ttt_mc._paths import config_dir
+from ttt_mc.assembly.config import validate_config
 from ttt_mc.envs.shifts import SHIFT_VALUES
 from ttt_mc.evaluation.settings import EvaluateSettings, EvaluationError, evaluation_overrides
 from ttt_mc.experiments.collect import collect
@@ -45,7 +46,7 @@ def sweep(tmp_path_factory, tiny_reach_run):
     with initialize_config_dir(str(config_dir()), version_base=None):
         for method, seed in (("mvp", 1), ("oracle", 0)):
             overrides = [f"method={method}", f"seed={seed}", *tiny_reach_run]
-            train(compose("config", overrides=overrides), root / f"method={method}")
+            train(validate_config(compose("config", overrides=overrides)), root / f"method={method}")
     shutil.copytree(root / "method=mvp", root / "unfinished")  # its checkpoint is at iteration 1 of 3
     config = OmegaConf.load(root / "unfinished" / "config.yaml")
     config.scale.iterations = 3

@@ -14,6 +14,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from ttt_mc._paths import config_dir
+from ttt_mc.assembly.config import validate_config
 from ttt_mc.training import train
 
 LEARNING_PRESET = [
@@ -46,7 +47,7 @@ def train_learning_preset(run_dir: Path, seed: int) -> list[dict]:
     """Train the preset with ``seed`` into ``run_dir``; its metrics rows, one per iteration."""
     with initialize_config_dir(str(config_dir()), version_base=None):
         cfg = compose("config", overrides=[*LEARNING_PRESET, f"seed={seed}"])
-    return train(cfg, run_dir)
+    return train(validate_config(cfg), run_dir)
 
 
 def mean_return(rows: list[dict]) -> float:

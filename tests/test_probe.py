@@ -1,5 +1,6 @@
 """Representation probe: ridge read-outs, the camera projection, probe frames and the CLI, on tiny inputs."""
 
+import dataclasses
 import math
 
 import mujoco
@@ -15,8 +16,9 @@ from ttt_mc.envs.camera import project_to_image
 from ttt_mc.envs.sim import load_render_state
 from ttt_mc.models import build_mae
 from ttt_mc.probe import collect_probe_frames, fit_ridge, r2_score
-from ttt_mc.probe.__main__ import adapted_copy, run
+from ttt_mc.probe.__main__ import ProbeConfig, ProbeTTTConfig, adapted_copy, run
 from ttt_mc.probe.features import encoder_features, pixel_features
+from ttt_mc.typed_config import typed_config
 
 
 def planted(n, dim=40, targets=2, seed=0):
@@ -122,7 +124,7 @@ def test_probe_cli_prints_a_row_per_encoder_and_feature(capsys):
                 "ttt.batch_size=8",
             ],
         )
-    table = run(cfg)
+    table = run(typed_config(ProbeConfig, cfg))
     assert [key[1] for key in table] == ["cls", "mean_patch", "patch_grid"] * 3 + ["16x16 mean"]
     assert all(0.0 <= s.in_view_accuracy <= 1.0 and math.isfinite(s.task_state_r2) for s in table.values())
     out = capsys.readouterr().out
@@ -144,20 +146,22 @@ def test_patch_grid_keeps_each_token_in_its_place_and_averages_to_the_mean_patch
 
 def probe_ttt(*overrides):
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        return compose("probe", overrides=list(overrides)).ttt
+        return typed_config(ProbeConfig, compose("probe", overrides=list(overrides))).ttt
 
 
 def test_the_probe_takes_every_ttt_option_of_the_method():
     method = OmegaConf.load(config_dir() / "method" / "ttt.yaml").ttt
     training_only = {"enabled", "every_k", "decoder_warmup_steps", "decoder_warmup_frames"}
-    assert set(method) - training_only <= set(probe_ttt())
+    probe_yaml = OmegaConf.load(config_dir() / "probe.yaml").ttt
+    assert set(method) - training_only <= set(probe_yaml)
+    assert set(method) - training_only <= {spec.name for spec in dataclasses.fields(ProbeTTTConfig)}
     ttt = probe_ttt("ttt.rounds=20", "ttt.steps=64", "ttt.trainable=norms", "ttt.anchor=features")
     assert (ttt.rounds, ttt.steps, ttt.trainable, ttt.anchor) == (20, 64, "norms", "features")
 
 
 def test_probe_ttt_block_states_the_steps_of_a_cpu_long_run():
     """conf/probe.yaml's comment says how many rounds and steps a scale=cpu_long run's TTT takes: check it."""
-    from ttt_mc.training.config import ttt_steps_per_round
+    from ttt_mc.assembly.config import ttt_steps_per_round
 
     method = OmegaConf.load(config_dir() / "method" / "ttt.yaml").ttt
     scale = OmegaConf.load(config_dir() / "scale" / "cpu_long.yaml")
@@ -176,7 +180,7 @@ def test_the_probes_ttt_copy_adapts_as_the_variant_says_and_leaves_the_packaged_
     moved = {n for n, p in adapted.encoder.named_parameters() if not torch.equal(p.detach(), before[n])}
     assert moved and all(".norm" in f".{n}" for n in moved), moved
     assert all(torch.equal(p, before[n]) for n, p in mae.encoder.named_parameters()), "the original is untouched"
-    with pytest.raises(ValueError, match="unknown TTT anchor 'l2'"):
+    with pytest.raises(ValueError, match=r"^ttt.anchor='l2': expected one of none, weights, features$"):
         adapted_copy(mae, frames, probe_ttt("ttt.anchor=l2"), autocast=False)
     with pytest.raises(ValueError, match=r"ttt.steps='epoch': expected a count of steps per round"):
         adapted_copy(mae, frames, probe_ttt("ttt.steps=epoch"), autocast=False)

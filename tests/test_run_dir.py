@@ -12,12 +12,12 @@ from omegaconf import OmegaConf
 from ttt_mc.__main__ import compose_command_line
 from ttt_mc._io import atomic_torch_save
 from ttt_mc._paths import config_dir
+from ttt_mc.assembly import run_dir as run_dir_module
+from ttt_mc.assembly.config import validate_config
+from ttt_mc.assembly.run_dir import MAY_DIFFER_ON_RESUME, PROGRESS_FILE, RunDir
 from ttt_mc.errors import ConfigError
 from ttt_mc.experiments.runner import skip_or_resume
-from ttt_mc.training import run_dir as run_dir_module
 from ttt_mc.training import train
-from ttt_mc.training.config import validate_config
-from ttt_mc.training.run_dir import MAY_DIFFER_ON_RESUME, PROGRESS_FILE, RunDir
 
 TINY = ["scale.num_envs=2", "scale.horizon=4", "scale.image_size=32", "scale.num_workers=1", "scale.iterations=4"]
 
@@ -74,10 +74,9 @@ def test_a_manual_resume_reads_the_checkpoint_only_to_train(saved_run, unpickled
 
 def test_a_resumed_run_unpickles_its_checkpoint_once(tmp_path, unpickled):
     oracle = ["method=oracle", "ppo.epochs=1", "ppo.minibatches=2", "eval.every=0", "logger=none", "progress=false"]
-    train(composed(*oracle, "scale.iterations=1"), tmp_path)
+    train(validate_config(composed(*oracle, "scale.iterations=1")), tmp_path)
     cfg = compose_command_line([*TINY, *oracle, f"resume={tmp_path}"])  # what python -m ttt_mc resume= runs
-    validate_config(cfg)
-    assert len(train(cfg, tmp_path)) == 4
+    assert len(train(validate_config(cfg), tmp_path)) == 4
     assert unpickled.count(str(RunDir(tmp_path).checkpoint)) == 1
 
 

@@ -9,12 +9,14 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from ttt_mc._paths import config_dir
+from ttt_mc.assembly import builders
+from ttt_mc.assembly.config import validate_config
+from ttt_mc.assembly.run_dir import RunDir
 from ttt_mc.errors import ConfigError
 from ttt_mc.models import build_mae
 from ttt_mc.pretrain import warmup_decoder
-from ttt_mc.training import TrainingDiverged, builders, train
+from ttt_mc.training import TrainingDiverged, train
 from ttt_mc.training import ppo as ppo_module
-from ttt_mc.training.run_dir import RunDir
 
 TINY = [
     "task=franka_reach",
@@ -54,7 +56,7 @@ def assert_same(a: dict, b: dict) -> None:
 
 
 def test_mvp_trains_the_policy_and_leaves_the_encoder_unchanged(tmp_path):
-    rows = train(tiny_cfg("mvp"), tmp_path)
+    rows = train(validate_config(tiny_cfg("mvp")), tmp_path)
     assert [row["iteration"] for row in rows] == [1, 2]
     assert rows[-1]["frames"] == 2 * 2 * 8
     state = RunDir(tmp_path).load_checkpoint()
@@ -65,7 +67,7 @@ def test_mvp_trains_the_policy_and_leaves_the_encoder_unchanged(tmp_path):
 
 def test_ttt_changes_the_encoder_and_not_the_decoder(tmp_path):
     cfg = tiny_cfg("ttt", "method.ttt.every_k=1", "method.ttt.steps=2", "method.ttt.batch_size=8")
-    rows = train(cfg, tmp_path)
+    rows = train(validate_config(cfg), tmp_path)
     assert all(row["ttt_loss"] != "" for row in rows)
     encoder, decoder = split_state(RunDir(tmp_path).load_checkpoint()["mae"])
     encoder0, decoder0 = split_state(builtin_mae().state_dict())
@@ -76,7 +78,7 @@ def test_ttt_changes_the_encoder_and_not_the_decoder(tmp_path):
 
 
 def test_oracle_needs_no_encoder_and_writes_a_run_folder(tmp_path):
-    rows = train(tiny_cfg("oracle"), tmp_path)
+    rows = train(validate_config(tiny_cfg("oracle")), tmp_path)
     run = RunDir(tmp_path)
     assert run.load_checkpoint()["mae"] is None
     assert {p.name for p in tmp_path.iterdir()} >= {"config.yaml", "metrics.csv", "checkpoint.pt", "curves.png"}
@@ -86,8 +88,8 @@ def test_oracle_needs_no_encoder_and_writes_a_run_folder(tmp_path):
 
 
 def test_resume_continues_where_the_run_stopped(tmp_path):
-    train(tiny_cfg("oracle"), tmp_path)
-    rows = train(tiny_cfg("oracle", f"resume={tmp_path}", "scale.iterations=3"), tmp_path)
+    train(validate_config(tiny_cfg("oracle")), tmp_path)
+    rows = train(validate_config(tiny_cfg("oracle", f"resume={tmp_path}", "scale.iterations=3")), tmp_path)
     assert [row["iteration"] for row in rows] == [1, 2, 3]
     assert [row["frames"] for row in rows] == [16, 32, 48]
     assert RunDir(tmp_path).load_checkpoint()["iteration"] == 3
@@ -105,7 +107,7 @@ def test_nan_loss_stops_and_keeps_the_last_good_checkpoint(tmp_path, monkeypatch
 
     monkeypatch.setattr(ppo_module, "normalize_advantage", poisoned)
     with pytest.raises(TrainingDiverged, match="iteration 2.*last good checkpoint"):
-        train(tiny_cfg("oracle"), tmp_path)
+        train(validate_config(tiny_cfg("oracle")), tmp_path)
     assert RunDir(tmp_path).load_checkpoint()["iteration"] == 1
 
 
@@ -122,7 +124,7 @@ def test_nan_loss_stops_and_keeps_the_last_good_checkpoint(tmp_path, monkeypatch
 )
 def test_bad_input_fails_before_work_starts(tmp_path, override, message):
     with pytest.raises(ConfigError, match=message):
-        train(tiny_cfg("ttt", override), tmp_path / "run")
+        train(validate_config(tiny_cfg("ttt", override)), tmp_path / "run")
     assert not (tmp_path / "run").exists(), "validated before the run folder is created"
 
 
@@ -145,7 +147,7 @@ def test_encoder_only_checkpoint_gets_a_decoder_warm_up_before_ttt(tmp_path, mon
         "ttt", f"encoder.checkpoint={path}", "method.ttt.decoder_warmup_steps=3", "method.ttt.decoder_warmup_frames=8"
     )
     with pytest.warns(UserWarning, match="warming up the MAE decoder.*has no decoder"):
-        train(cfg, tmp_path / "run")
+        train(validate_config(cfg), tmp_path / "run")
     assert seen["frames"].shape == (8, 3, 32, 32) and seen["frames"].dtype == torch.uint8
     assert len(seen["losses"]) == 3
     encoder_before, decoder_before = split_state(seen["before"])
@@ -156,7 +158,7 @@ def test_encoder_only_checkpoint_gets_a_decoder_warm_up_before_ttt(tmp_path, mon
 
 
 def test_reward_scale_overrides_reach_the_env():
-    from ttt_mc.training.builders import build_env, task_options
+    from ttt_mc.assembly.builders import build_env, task_options
 
     cfg = tiny_cfg("oracle", "task=kuka_cabinet", "task.reward_scales.open_pose_reward=1.5")
     env = build_env(
@@ -188,7 +190,7 @@ def test_task_variant_overrides_reach_the_scene(task):
 def one_loss_backward(cfg, mae, loss_term: str):
     """Collect one 8-step batch on 2 envs with ``cfg``'s policy and back-propagate one term of its PPO loss:
     (policy, batch)."""
-    from ttt_mc.training.from_config import env_from_config, loss_from_config, policy_from_config
+    from ttt_mc.assembly.from_config import env_from_config, loss_from_config, policy_from_config
 
     env = env_from_config(cfg, num_envs=2, seed=0)
     try:
@@ -223,7 +225,7 @@ def test_the_value_loss_trains_the_embedding_only_when_it_is_shared(shared):
 def test_a_run_saved_before_ppo_image_feature_existed_builds_its_cls_policy():
     from omegaconf import open_dict
 
-    from ttt_mc.training.from_config import env_from_config, policy_from_config
+    from ttt_mc.assembly.from_config import env_from_config, policy_from_config
 
     cfg = tiny_cfg("mvp")
     with open_dict(cfg):

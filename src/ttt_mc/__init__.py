@@ -1,8 +1,19 @@
 """TTT-MC: test-time training of a masked-autoencoder vision encoder inside a pixel PPO controller.
 
-Sub-packages, imported one way only:
-``envs`` (MuJoCo PixMC tasks) and ``models`` (ViT, MAE, policy modules) know nothing of each other;
-``ttt`` (the test-time-training hook) uses ``models``; ``training`` joins all three.
+Rooms, bottom to top; each imports only rooms below it, the helpers also each other (``tests/test_import_order.py``
+checks it):
+  ``errors``, ``_io``, ``_paths``, ``_openmp``, ``_cli``, ``devices``, ``typed_config``  helpers (``_cli``: the
+  command lines' composition and one-line errors; ``devices``: CPU cores and the torch device; ``typed_config``:
+  a Hydra config read into dataclasses)
+  ``envs`` (MuJoCo PixMC tasks)  and  ``models`` (ViT, MAE, policy modules): they know nothing of each other
+  ``ttt`` (test-time training of the encoder) and ``pretrain`` (MAE pre-training): they use ``models``
+  ``rollout`` (episodes of a policy, counted fairly), ``assembly`` (a run's typed config, memory estimate and run
+  folder, the builders, and the config mapped onto them),
+  ``probe`` (linear probes of encoder features)
+  ``training`` (the PPO loop) and ``evaluation`` (the evaluate command): they share ``rollout`` and ``assembly``
+  and never import each other
+  ``experiments`` (grids, the shift suite, tidy results, the report), then the command modules
+  (``__main__``, ``evaluate``, ``collect``, ``report``, ``shift_suite``)
 
 ``import ttt_mc`` has no side effects and imports nothing heavy: the names below load their sub-package on
 first use, so ``from ttt_mc import build_mae`` never touches MuJoCo or OpenGL.
@@ -17,7 +28,7 @@ if TYPE_CHECKING:
     from ttt_mc.envs import make_env
     from ttt_mc.models import build_encoder, build_mae
     from ttt_mc.models.policy import FrozenFeatureExtractor
-    from ttt_mc.ttt import TTTHook
+    from ttt_mc.ttt import TTTHook, TTTSettings
 
 __version__ = "0.1.0"
 
@@ -27,9 +38,10 @@ LAZY_EXPORTS = {
     "build_mae": "ttt_mc.models",
     "FrozenFeatureExtractor": "ttt_mc.models.policy",
     "TTTHook": "ttt_mc.ttt",
+    "TTTSettings": "ttt_mc.ttt",
 }
 
-__all__ = ["FrozenFeatureExtractor", "TTTHook", "__version__", "build_encoder", "build_mae", "make_env"]
+__all__ = ["FrozenFeatureExtractor", "TTTHook", "TTTSettings", "__version__", "build_encoder", "build_mae", "make_env"]
 
 
 def __getattr__(name: str) -> object:

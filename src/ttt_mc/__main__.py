@@ -2,7 +2,7 @@
 
 ``resume=RUN_FOLDER`` continues a run with the configuration saved in that folder; overrides given with it
 are applied on top and may change only speed settings and ``scale.iterations`` (``scale.iterations=300``;
-:data:`ttt_mc.training.run_dir.MAY_DIFFER_ON_RESUME`); group choices (``task=...``) must match the saved run.
+:data:`ttt_mc.assembly.run_dir.MAY_DIFFER_ON_RESUME`); group choices (``task=...``) must match the saved run.
 
 The command line is composed and validated before Hydra creates the run folder (:mod:`ttt_mc._cli`), so bad
 input (an unknown name, a value of the wrong type or range, a missing or foreign checkpoint, a run that cannot
@@ -19,10 +19,10 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
-from ttt_mc._cli import compose_config, job_overrides, report_user_error, run_command
+from ttt_mc._cli import compose_config, job_overrides, run_command
 from ttt_mc._openmp import bound_openmp_spin
 from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
-from ttt_mc.errors import ConfigError, UserError
+from ttt_mc.errors import ConfigError, UserError, exit_on
 from ttt_mc.experiments.runner import prepare_sweep_run  # also registers the sweep resolvers
 
 RUN_GROUPS = ("task", "method", "encoder")  # a resumed run keeps its saved choice of these, whole
@@ -39,7 +39,7 @@ def resumed_config(cfg: DictConfig, overrides: list[str]) -> DictConfig:
     A setting added to ttt_mc after the run was saved (outside the task, method and encoder groups, which the
     run's own choice decides) takes its default from ``cfg``, the behaviour the run had, so older run folders
     stay resumable."""
-    from ttt_mc.training.run_dir import RunDir
+    from ttt_mc.assembly.run_dir import RunDir
 
     saved = RunDir(cfg.resume).resumable_config()
     dotted = []
@@ -53,7 +53,7 @@ def resumed_config(cfg: DictConfig, overrides: list[str]) -> DictConfig:
                     f"{key}={value}: expected {saved[key].name}, the {key} of the run in resume={cfg.resume!r}"
                 )
             continue
-        dotted.append(f"{key}={value}")  # checked against the run by ttt_mc.training.run_dir.check_resume
+        dotted.append(f"{key}={value}")  # checked against the run by ttt_mc.assembly.run_dir.check_resume
     defaults = OmegaConf.masked_copy(cfg, [key for key in cfg if key not in RUN_GROUPS])
     merged = OmegaConf.merge(defaults, saved, OmegaConf.from_dotlist(dotted))
     merged.resume = cfg.resume
@@ -68,13 +68,14 @@ def compose_command_line(overrides: list[str]) -> DictConfig:
 
 def check_command_line(arguments: list[str]) -> None:
     """Validate a plain run's configuration."""
-    from ttt_mc.training.config import validate_config
+    from ttt_mc.assembly.config import validate_config
 
     validate_config(compose_command_line(arguments))
 
 
 @hydra.main(config_path=str(config_dir()), config_name="config", version_base=HYDRA_VERSION_BASE)
 def train_app(cfg: DictConfig) -> None:
+    from ttt_mc.assembly.config import validate_config
     from ttt_mc.training import TrainingInterrupted, train  # heavy imports after Hydra has parsed the command line
     from ttt_mc.training.summary import run_summary
 
@@ -86,9 +87,9 @@ def train_app(cfg: DictConfig) -> None:
             cfg = prepare_sweep_run(cfg, run_dir)
             if cfg is None:
                 return  # this run of the grid finished earlier
-        rows = train(cfg, run_dir)
+        rows = train(validate_config(cfg), run_dir)  # the typed config, read once
     except UserError as error:
-        report_user_error(error)
+        exit_on(error)
     except TrainingInterrupted as stopped:  # SIGINT/SIGTERM: checkpointed at the last finished iteration
         print(stopped, file=sys.stderr)
         sys.exit(stopped.exit_code)

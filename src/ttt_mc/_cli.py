@@ -8,7 +8,6 @@ unknown name or a value of the wrong type is reported as one ``error:`` line on 
 
 from __future__ import annotations
 
-import os
 import sys
 import typing
 from collections.abc import Callable, Sequence
@@ -22,9 +21,8 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, MissingMandatoryValue, OmegaConfBaseException, ValidationError
 
 from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
-from ttt_mc.errors import ConfigError, UserError
+from ttt_mc.errors import ConfigError, UserError, exit_on
 
-USER_ERROR_STATUS = 2
 T = TypeVar("T")
 
 
@@ -37,14 +35,6 @@ def one_line(error: BaseException) -> str:
 
 
 USER_ERRORS = (UserError, FileNotFoundError)  # what a command reports as one line: input the user can fix
-
-
-def report_user_error(error: Exception) -> None:
-    """Print ``error: MESSAGE`` on stderr and exit with status 2 (``HYDRA_FULL_ERROR=1``: raise it instead)."""
-    if os.environ.get("HYDRA_FULL_ERROR") == "1":
-        raise error
-    print(f"error: {error}", file=sys.stderr)
-    sys.exit(USER_ERROR_STATUS)
 
 
 TYPE_WORDS = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
@@ -129,7 +119,7 @@ def run_typed(
     try:
         work(typed(cfg, schema))
     except user_errors as error:
-        report_user_error(error)
+        exit_on(error)
 
 
 def run_command(
@@ -150,6 +140,6 @@ def run_command(
             arguments = rewrite(arguments) if rewrite is not None else arguments
             check(arguments)
         except UserError as error:
-            report_user_error(error)
+            exit_on(error)
     sys.argv = [sys.argv[0], *arguments]
     app()

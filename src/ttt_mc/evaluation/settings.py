@@ -28,7 +28,8 @@ class EvaluationError(UserError):
 
 @dataclass
 class AdaptSettings:
-    """``adapt``: deployment-time TTT (:class:`ttt_mc.ttt.DeploymentTTT`); ``mode=off`` never adapts."""
+    """``adapt``: deployment-time TTT (:class:`ttt_mc.ttt.DeploymentTTT`); ``mode=off`` never adapts. The fields
+    after ``window`` are :class:`~ttt_mc.ttt.TTTSettings`' (their rules), the TTT variants included."""
 
     mode: str
     every: int
@@ -38,6 +39,11 @@ class AdaptSettings:
     mask_ratio: float
     optimizer: str
     lr: float
+    loss_on_visible: bool
+    trainable: str
+    last_blocks: int
+    anchor: str
+    anchor_weight: float
 
 
 @dataclass

@@ -10,20 +10,13 @@ from __future__ import annotations
 
 import hashlib
 import multiprocessing
-import os
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from ttt_mc.devices import available_cpus
+
 MAX_NAME_LENGTH = 200  # file systems allow 255 bytes per folder name
-
-
-def available_cores() -> int:
-    """The cores this process may run on (the affinity mask, which a batch scheduler narrows)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not Linux
-        return os.cpu_count() or 1
 
 
 def cores_per_run(threads: int | None, num_workers: int | str) -> int:
@@ -31,7 +24,7 @@ def cores_per_run(threads: int | None, num_workers: int | str) -> int:
 
     ``threads=None`` is torch's default (every core); one render worker renders in the main process.
     """
-    cores = available_cores()
+    cores = available_cpus()
     main = cores if threads is None else max(1, int(threads))
     workers = cores if num_workers == "auto" else int(num_workers)
     return main + (workers if workers > 1 else 0)
@@ -39,7 +32,7 @@ def cores_per_run(threads: int | None, num_workers: int | str) -> int:
 
 def parallel_runs(threads: int | None, num_workers: int | str) -> int:
     """How many runs the local launcher starts at once: as many as the cores hold, at least one."""
-    return max(1, available_cores() // cores_per_run(threads, num_workers))
+    return max(1, available_cpus() // cores_per_run(threads, num_workers))
 
 
 def run_folder_name(override_dirname: str) -> str:
@@ -72,11 +65,11 @@ def skip_or_resume(cfg: DictConfig, run_dir: str | Path) -> DictConfig | None:
     A checkpoint short of the last iteration resumes (``cfg.resume`` set to the folder); a folder without a
     checkpoint (never started, or cut off before its first checkpoint) trains from the start. A folder that
     was trained with other settings is refused rather than mixed (the settings a resume may change are
-    :data:`~ttt_mc.training.run_dir.MAY_DIFFER_ON_RESUME`, as for ``resume=``): name the sweep differently or
+    :data:`~ttt_mc.assembly.run_dir.MAY_DIFFER_ON_RESUME`, as for ``resume=``): name the sweep differently or
     delete it.
     """
-    from ttt_mc.training.config import total_iterations
-    from ttt_mc.training.run_dir import RunDir, resume_differences
+    from ttt_mc.assembly.config import total_iterations
+    from ttt_mc.assembly.run_dir import RunDir, resume_differences
 
     run = RunDir(run_dir)
     reached = run.iteration()

@@ -3,27 +3,33 @@
 It follows TorchRL's ``TrainerHookBase`` contract, so it can be registered on a ``torchrl.trainers.Trainer``
 (``hook.register(trainer)``) or called by hand from any loop (``hook()`` once per policy iteration, after the PPO
 update). It reads uint8 images from the ``pixels`` key of the replay buffer that holds the batch just collected.
-The defaults are those of ``conf/method/ttt.yaml``.
+Its settings are one :class:`~ttt_mc.ttt.TTTSettings`; the defaults are those of ``conf/method/ttt.yaml``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
+from typing import Any
 
 from torchrl.data import ReplayBuffer
 from torchrl.trainers import TrainerHookBase
 
 from ttt_mc.models.mae import MaskedAutoencoderViT
 from ttt_mc.ttt.adaptation import EncoderAdaptation
+from ttt_mc.ttt.settings import TTTSettings
+
+DEFAULT_SETTINGS = TTTSettings()  # conf/method/ttt.yaml's, with its steps: epoch at the CPU preset (16)
 
 
 class TTTHook(TrainerHookBase):
-    """Test-time training of ``mae.encoder`` on the replay buffer's pixels, every ``every_k`` iterations.
+    """Test-time training of ``mae.encoder`` on the replay buffer's pixels, every ``settings.every_k`` iterations.
 
     Only the encoder is in the optimizer; the decoder and mask token are frozen while it adapts
     (:class:`~ttt_mc.ttt.adaptation.EncoderAdaptation`). The encoder object is the one the rollout policy uses,
     so the update reaches the next collection directly; ``on_update`` (e.g. ``collector.update_policy_weights_``)
-    covers collectors that hold a copy. ``seed`` seeds the generator of the batch indices and masks.
+    covers collectors that hold a copy. ``seed`` seeds the generator of the batch indices and masks. Keyword
+    settings (``TTTHook(mae, buffer, every_k=1, steps=2)``) replace those of ``settings``. The settings'
     ``loss_on_visible``, ``trainable``, ``last_blocks``, ``anchor`` and ``anchor_weight`` choose a TTT variant
     (:mod:`ttt_mc.ttt.variants`; the defaults are the paper's TTT); an anchor's reference encoder is the one the
     hook is built with, and it travels in :meth:`state_dict`.
@@ -33,43 +39,19 @@ class TTTHook(TrainerHookBase):
         self,
         mae: MaskedAutoencoderViT,
         replay_buffer: ReplayBuffer,
+        settings: TTTSettings = DEFAULT_SETTINGS,
         *,
-        every_k: int = 20,
-        steps: int = 16,
-        batch_size: int = 64,
-        mask_ratio: float = 0.75,
-        optimizer: str = "sgd",
-        lr: float = 1e-3,
         seed: int = 0,
         pixel_key: str = "pixels",
         autocast: bool = True,
         on_update: Callable[[], object] | None = None,
-        loss_on_visible: bool = False,
-        trainable: str = "all",
-        last_blocks: int = 2,
-        anchor: str = "none",
-        anchor_weight: float = 1.0,
+        **overrides: Any,
     ) -> None:
-        if int(every_k) <= 0:
-            raise ValueError(f"TTT every_k must be a positive integer, got {every_k!r}")
-        self.adaptation = EncoderAdaptation(
-            mae,
-            steps=steps,
-            batch_size=batch_size,
-            mask_ratio=mask_ratio,
-            optimizer=optimizer,
-            lr=lr,
-            autocast=autocast,
-            seed=seed,
-            loss_on_visible=loss_on_visible,
-            trainable=trainable,
-            last_blocks=last_blocks,
-            anchor=anchor,
-            anchor_weight=anchor_weight,
-        )
+        settings = replace(settings, **overrides) if overrides else settings
+        self.adaptation = EncoderAdaptation(mae, settings, autocast=autocast, seed=seed)
         self.mae = mae
         self.replay_buffer = replay_buffer
-        self.every_k = int(every_k)
+        self.settings = settings
         self.pixel_key = pixel_key
         self.on_update = on_update
         self.iteration = 0
@@ -88,9 +70,9 @@ class TTTHook(TrainerHookBase):
         return self.adaptation.updates
 
     def __call__(self) -> None:
-        """Count one policy iteration; adapt the encoder on every ``every_k``-th."""
+        """Count one policy iteration; adapt the encoder on every ``settings.every_k``-th."""
         self.iteration += 1
-        if self.iteration % self.every_k == 0:
+        if self.iteration % self.settings.every_k == 0:
             self.last_loss = self.adapt()
             if self.on_update is not None:
                 self.on_update()

@@ -12,37 +12,21 @@ one patch. Each variant changes one part of the paper's step; every default is t
   ``anchor_weight`` x the MSE between the adapted and the pre-TTT encoder's cls feature after the final norm on the
   same, unmasked frames (feature distillation; the policy reads that cls token through its own copy of the norm).
 
-:class:`TTTVariant` holds these choices for one encoder; :class:`~ttt_mc.ttt.adaptation.EncoderAdaptation` asks it
-for the parameters to optimise, the parameters to keep fixed and the loss of a batch.
+:class:`~ttt_mc.ttt.settings.TTTSettings` carries these choices (with their rules); :class:`TTTVariant` applies
+them to one encoder: :class:`~ttt_mc.ttt.adaptation.EncoderAdaptation` asks it for the parameters to optimise, the
+parameters to keep fixed and the loss of a batch.
 """
 
 from __future__ import annotations
 
 import copy
-from collections.abc import Mapping
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
 from ttt_mc.models.mae import MaskedAutoencoderViT, ViTEncoder
-
-TRAINABLE = ("all", "norms", "last_blocks")
-ANCHORS = ("none", "weights", "features")
-# The paper's TTT: the keyword defaults of EncoderAdaptation, TTTHook and DeploymentTTT, and of method.ttt.
-VARIANT_DEFAULTS: dict[str, object] = {
-    "loss_on_visible": False,
-    "trainable": "all",
-    "last_blocks": 2,
-    "anchor": "none",
-    "anchor_weight": 1.0,
-}
-
-
-def variant_options(settings: Mapping) -> dict[str, object]:
-    """The variant keywords of a ``method.ttt``-like mapping; a key it lacks keeps the paper's default, so that a
-    run saved before the option existed resumes with the behaviour it had."""
-    return {name: settings.get(name, default) for name, default in VARIANT_DEFAULTS.items()}
+from ttt_mc.ttt.settings import TRAINABLE, TTTSettings
 
 
 def adapted_parameter_names(encoder: ViTEncoder, trainable: str, last_blocks: int) -> list[str]:
@@ -74,29 +58,15 @@ class TTTVariant:
     :meth:`state_dict`, so a resumed run pulls towards the same encoder as the run left alone.
     """
 
-    def __init__(
-        self,
-        encoder: ViTEncoder,
-        *,
-        loss_on_visible: bool = False,
-        trainable: str = "all",
-        last_blocks: int = 2,
-        anchor: str = "none",
-        anchor_weight: float = 1.0,
-    ) -> None:
-        if not isinstance(loss_on_visible, bool):
-            raise ValueError(f"TTT loss_on_visible must be true or false, got {loss_on_visible!r}")
-        if anchor not in ANCHORS:
-            raise ValueError(f"unknown TTT anchor {anchor!r}; expected one of {ANCHORS}")
-        if isinstance(anchor_weight, bool) or not isinstance(anchor_weight, int | float) or not anchor_weight > 0:
-            raise ValueError(f"TTT anchor_weight must be a positive number, got {anchor_weight!r}")
-        names = set(adapted_parameter_names(encoder, trainable, last_blocks))
+    def __init__(self, encoder: ViTEncoder, settings: TTTSettings) -> None:
+        names = set(adapted_parameter_names(encoder, settings.trainable, settings.last_blocks))
         self.encoder = encoder
-        self.loss_on_visible, self.anchor, self.anchor_weight = loss_on_visible, anchor, float(anchor_weight)
+        self.loss_on_visible, self.anchor = settings.loss_on_visible, settings.anchor
+        self.anchor_weight = float(settings.anchor_weight)
         self.adapted = [(name, p) for name, p in encoder.named_parameters() if name in names]
         self.fixed = [p for name, p in encoder.named_parameters() if p.requires_grad and name not in names]
         self.reference: ViTEncoder | None = None
-        if anchor != "none":
+        if settings.anchor != "none":
             self.reference = copy.deepcopy(encoder).requires_grad_(False)
 
     def parameters(self) -> list[nn.Parameter]:
