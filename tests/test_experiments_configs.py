@@ -30,6 +30,7 @@ def expand(experiment: str, *overrides: str) -> tuple[object, list[list[str]]]:
         ("paper_fig5", 4 * 4 * 2 * 3, "paper", {"task", "task.env.object", "method", "seed"}),
         ("paper_ttt_lr", 4 * 3 * 3, "paper", {"task", "method", "method.ttt.lr", "seed"}),
         ("cpu_reach", 2 * 3, "cpu_long", {"task", "method", "seed"}),
+        ("encoder71_reach", 3 * 3, "cpu_long", {"task", "method", "seed"}),
     ],
 )
 def test_experiment_expands_to_its_grid(experiment, runs, scale, swept):
@@ -78,3 +79,18 @@ def test_cpu_reach_runs_seed_by_seed_so_a_stopped_grid_compares_the_methods_on_t
     _, jobs = expand("cpu_reach")
     order = [(job_dict["seed"], job_dict["method"]) for job_dict in (dict(o.split("=") for o in job) for job in jobs)]
     assert order == [("0", "mvp"), ("0", "ttt"), ("1", "mvp"), ("1", "ttt"), ("2", "mvp"), ("2", "ttt")]
+
+
+def test_the_anchored_ttt_method_is_the_papers_ttt_plus_a_feature_anchor():
+    """``method=ttt_anchor`` (the encoder71_reach grid's third method) differs from ``method=ttt`` in its name and
+    its anchor only, so the grid compares the variant, nothing else."""
+    register_resolvers()
+    with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
+        ttt, anchored = (compose("config", [f"method={name}"]).method for name in ("ttt", "ttt_anchor"))
+    assert anchored.name == "ttt_anchor" and anchored.ttt.anchor == "features" and ttt.ttt.anchor == "none"
+    differing = {key for key in ttt.ttt if ttt.ttt[key] != anchored.ttt[key]}
+    assert differing == {"anchor"}
+    from ttt_mc.assembly.config import validate_config
+
+    with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
+        assert validate_config(compose("config", ["method=ttt_anchor"])).ttt_settings().anchor == "features"

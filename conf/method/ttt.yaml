@@ -9,7 +9,7 @@ ttt:
   mask_ratio: 0.75
   optimizer: sgd      # sgd (momentum 0.9, as TTT-MAE) | adam | adamw
   lr: 1.0e-3
-  # TTT variants (ttt_mc.ttt.variants, issue 22); every default is the paper's TTT.
+  # TTT variants (ttt_mc.ttt.variants): every default is the paper's TTT.
   loss_on_visible: false  # true: the reconstruction loss on the visible patches too (MAE's: masked ones only)
   trainable: all      # which encoder parameters adapt: all | norms (LayerNorm weights and biases) | last_blocks
   last_blocks: 2      # trainable=last_blocks: the last N transformer blocks and the final norm
