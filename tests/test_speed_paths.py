@@ -157,11 +157,55 @@ def test_spinning_torch_threads_beside_render_workers_are_warned_about(monkeypat
 
 
 def test_the_openmp_spin_bound_is_set_once_and_never_overrides_the_user(monkeypatch):
-    from ttt_mc._openmp import SPIN_COUNT, bound_openmp_spin
+    from ttt_mc._openmp import SHARED_SPIN_COUNT, SPIN_COUNT, bound_openmp_spin
 
+    cores = os.cpu_count() or 1
     monkeypatch.delenv("GOMP_SPINCOUNT", raising=False)
-    bound_openmp_spin()
+    bound_openmp_spin(free=float(cores))
     assert os.environ["GOMP_SPINCOUNT"] == SPIN_COUNT
+    bound_openmp_spin(free=0.0)  # set once: a later call changes nothing
+    assert os.environ["GOMP_SPINCOUNT"] == SPIN_COUNT
+    monkeypatch.delenv("GOMP_SPINCOUNT")
+    bound_openmp_spin(free=cores - 1.0)  # another job keeps a core busy: no spin
+    assert os.environ["GOMP_SPINCOUNT"] == SHARED_SPIN_COUNT
     monkeypatch.setenv("GOMP_SPINCOUNT", "1000")
-    bound_openmp_spin()
+    bound_openmp_spin(free=float(cores))
     assert os.environ["GOMP_SPINCOUNT"] == "1000"
+
+
+def test_free_cores_come_from_the_idle_share_of_two_proc_stat_samples(monkeypatch, tmp_path):
+    from ttt_mc import _openmp
+
+    stat = tmp_path / "stat"
+    monkeypatch.setattr(_openmp, "PROC_STAT", stat)
+    #                  user nice system idle iowait irq softirq steal guest guest_nice
+    stat.write_text("cpu  100 0 100 700 100 0 0 0 50 0\ncpu0 1 2 3 4\n")
+    before = _openmp.cpu_times()
+    assert before == (800, 1000)  # idle + iowait; guest is already inside user
+    stat.write_text("cpu  250 0 150 800 100 0 0 0 90 0\n")  # 300 jiffies passed, 100 of them idle
+    after = _openmp.cpu_times()
+    assert _openmp.free_cores_between(before, after, cores=2) == pytest.approx(2 / 3)
+    assert _openmp.free_cores_between(before, before, cores=2) == 2.0  # no time passed: nothing says busy
+    assert _openmp.spin_count_for(2 / 3, cores=2) == _openmp.SHARED_SPIN_COUNT
+    assert _openmp.spin_count_for(1.7, cores=2) == _openmp.SPIN_COUNT  # within half a core of all free
+    assert _openmp.spin_count_for(None, cores=2) == _openmp.SPIN_COUNT  # nothing can tell: as before
+    stat.write_text("intr 5\n")
+    assert _openmp.cpu_times() is None
+    monkeypatch.setattr(_openmp, "PROC_STAT", tmp_path / "missing")
+    assert _openmp.free_cores(sample_s=0.0) is None
+
+
+def test_free_cores_see_a_busy_core():
+    import threading
+    import time
+
+    from ttt_mc._openmp import free_cores
+
+    stop = time.perf_counter() + 0.6
+    spinner = threading.Thread(target=lambda: [None for _ in iter(lambda: time.perf_counter() < stop, False)])
+    spinner.start()
+    try:
+        free = free_cores(sample_s=0.3)
+    finally:
+        spinner.join()
+    assert free is not None and free <= (os.cpu_count() or 1) - 0.5
