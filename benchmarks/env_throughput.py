@@ -1,7 +1,9 @@
 """Env steps per second of FrankaReach: simulation only, and simulation + wrist rendering at 64/112/224 px,
 for 1 worker and for all cores. Random actions; auto-reset of finished envs included (as in a collector).
 
-    PYTHONPATH=src python benchmarks/env_throughput.py [--num-envs 64] [--steps 20]
+    PYTHONPATH=src python benchmarks/env_throughput.py [--full] [--num-envs 64] [--steps 10]
+
+By default 10 timed steps per cell (sim only: 4x); ``--full``: 20.
 
 The last line is ``render_steps_per_s_112_all_cores=<number>``. Timings are wall-clock and sensitive to other
 load on the machine (the load average is printed).
@@ -42,8 +44,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--num-envs", type=int, default=64)
     parser.add_argument("--sim-envs", type=int, default=256)
-    parser.add_argument("--steps", type=int, default=20)
+    parser.add_argument("--full", action="store_true", help="today's length: 20 steps per cell")
+    parser.add_argument("--steps", type=int, help="timed steps per cell (default 10; --full: 20)")
     args = parser.parse_args()
+    args.steps = args.steps or (20 if args.full else 10)
     torch.set_num_threads(1)
     cores = os.cpu_count() or 1
     load = os.getloadavg()[0]

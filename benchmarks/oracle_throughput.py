@@ -4,7 +4,9 @@ For each task family (Franka and Kuka Reach by default) it trains a few iteratio
 policy, GAE, PPO update; no renderer, no encoder) and prints steps/s, the stage table (time per iteration in
 the loop next to the same stage measured alone) and what the physics alone reaches on the same cores.
 
-    python benchmarks/oracle_throughput.py [--iterations 6] [--threads 2] [--tasks franka_reach kuka_reach]
+    python benchmarks/oracle_throughput.py [--full] [--iterations 3] [--threads 2] [--tasks franka_reach kuka_reach]
+
+By default 3 timed iterations per task; ``--full``: 6.
 
 Last line: ``oracle_paper_scale_steps_per_s=<number>`` (franka_reach, whole loop). Targets on 2 cores:
 >= 10,000 for the Franka tasks and >= 6,000 for the Kuka tasks.
@@ -19,11 +21,13 @@ from stages import compose_config, load_note, print_stage_table, stages_alone, t
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--iterations", type=int, default=6, help="timed iterations (the first one is dropped)")
+    parser.add_argument("--full", action="store_true", help="today's length: 6 timed iterations per task")
+    parser.add_argument("--iterations", type=int, help="timed iterations, the first one dropped (default 3; --full: 6)")
     parser.add_argument("--threads", default="2", help="torch threads and MuJoCo threads (or 'auto')")
     parser.add_argument("--tasks", nargs="+", default=["franka_reach", "kuka_reach"])
     parser.add_argument("overrides", nargs="*", help="Hydra overrides applied to every task")
     args = parser.parse_args()
+    args.iterations = args.iterations or (6 if args.full else 3)
 
     print(load_note())
     results = {}
