@@ -171,9 +171,9 @@ def set_torch_threads(threads: int | None, *, pixels: bool, num_workers: int | s
     """``scale.threads`` torch threads (null: torch's default); warns where they would spin against render workers.
 
     Idle OpenMP threads busy-wait (libgomp: 300,000 spins) before they sleep, unless ``GOMP_SPINCOUNT`` bounds it
-    (``python -m ttt_mc`` sets :data:`ttt_mc._openmp.SPIN_COUNT`) or ``OMP_WAIT_POLICY=PASSIVE``; both must be set
-    before torch loads. On a small machine, long-spinning threads and render worker processes take each other's
-    cores.
+    (``python -m ttt_mc`` sets :data:`ttt_mc._openmp.SPIN_COUNT` on free cores, 0 on busy ones) or
+    ``OMP_WAIT_POLICY=PASSIVE``; both must be set before torch loads. On a small machine, long-spinning threads and
+    render worker processes take each other's cores.
     """
     if not threads:
         return
