@@ -227,3 +227,12 @@ def test_gallery_writes_both_views_per_variant_and_a_sheet(tmp_path) -> None:
     assert wrist.shape == (32, 32, 3) and wrist.std() > 0  # a picture, not a blank
     with pytest.raises(ValueError, match="unknown task 'franka_nap'"):
         gallery.write_gallery(tmp_path, size=32, tasks=["franka_nap"])
+
+
+def test_gallery_command_refuses_an_unknown_task_in_one_line_before_writing(tmp_path, capsys) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        gallery.main(["tasks=[franka_pick,franka_nap]", f"out={tmp_path / 'images'}"])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and err.count("\n") == 1
+    assert err.startswith("error: tasks=['franka_pick', 'franka_nap']: unknown task 'franka_nap'; expected names")
+    assert not (tmp_path / "images").exists()

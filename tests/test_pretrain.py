@@ -324,10 +324,10 @@ def test_visualize_cli_writes_builtin_reconstructions(tmp_path):
     from ttt_mc.pretrain.visualize import main
 
     out = tmp_path / "recon.png"
-    main(["--img-size", "32", "--num-images", "2", "--out", str(out)])
+    main(["img_size=32", "num_images=2", f"out={out}"])
     with Image.open(out) as im:
         assert im.format == "PNG" and im.size[1] > 100
-    main(["--img-size", "32", "--num-images", "3", "--heldout", "--out", str(tmp_path / "heldout.png")])
+    main(["img_size=32", "num_images=3", "heldout=true", f"out={tmp_path / 'heldout.png'}"])
     with Image.open(tmp_path / "heldout.png") as im:
         assert im.size[1] > Image.open(out).size[1]  # three rows, not two
 

@@ -1,26 +1,32 @@
-"""Picture gallery of every task and variant: ``python -m ttt_mc.envs.gallery [--out docs/images] [--shifts]``.
+"""Picture gallery of every task and variant: ``python -m ttt_mc.envs.gallery [out=docs/images] [shifts=true]``.
 
 For each task in ``TASK_NAMES`` and each value of its variant options (``object``, ``distractor``; for the reach
 tasks ``goal_color`` and ``distractor``), the first observation after a reset is saved as
 ``<task>[_<option>-<value>]_{wrist,overview}.png`` (the policy's wrist view, and a free camera looking at robot
 and props from behind the robot), plus a labelled contact sheet ``gallery.png`` and a sheet of the eight plain
-tasks, ``tasks.png`` (the README's figure). ``--shifts`` writes only the test-time shifts of ``envs/shifts.py``
-on FrankaReach (scene shifts and reach options) and their sheet ``shifts.png``.
+tasks, ``tasks.png`` (the README's figure). ``shifts=true`` writes only the test-time shifts of ``envs/shifts.py``
+on FrankaReach (scene shifts and reach options) and their sheet ``shifts.png``. A Hydra app on ``conf/gallery.yaml``.
 """
 
 from __future__ import annotations
 
-import argparse
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
+import hydra
 import mujoco
 import numpy as np
+from omegaconf import DictConfig
 from PIL import Image, ImageDraw
 
+from ttt_mc._cli import run_command, run_typed, typed_settings
+from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
 from ttt_mc.envs import TASK_NAMES, make_env
 from ttt_mc.envs.render import FrameRenderer
 from ttt_mc.envs.shifts import one_at_a_time, task_shifts
 from ttt_mc.envs.tasks import TASKS
+from ttt_mc.errors import ConfigError
 
 SHIFT_TASK = "franka_reach"
 VIEWS = ("wrist", "overview")
@@ -28,6 +34,24 @@ SHEET_THUMB = 112  # contact-sheet thumbnail size (px)
 LABEL_HEIGHT = 14
 OVERVIEW_LOOKAT = (0.55, 0.0, 0.5)
 OVERVIEW_DISTANCE, OVERVIEW_AZIMUTH, OVERVIEW_ELEVATION = 1.9, 135.0, -30.0  # metres, degrees
+
+
+@dataclass
+class GallerySettings:
+    """``conf/gallery.yaml``: the output folder, image size, reset seed, which tasks, or only the shifts."""
+
+    out: str = "docs/images"
+    size: int = 224
+    seed: int = 0
+    tasks: list[str] = field(default_factory=list)  # empty: every task
+    shifts: bool = False
+
+    def __post_init__(self) -> None:
+        if self.size < 1:
+            raise ConfigError(f"size={self.size}: expected a positive image size in pixels")
+        unknown = [task for task in self.tasks if task not in TASKS]
+        if unknown:
+            raise ConfigError(f"tasks={self.tasks}: unknown task {unknown[0]!r}; expected names from {sorted(TASKS)}")
 
 
 def variant_label(task: str, options: dict[str, str]) -> str:
@@ -120,20 +144,24 @@ def write_shift_gallery(out: Path, size: int = 224, seed: int = 0) -> list[Path]
     return written
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("docs/images"), help="output folder")
-    parser.add_argument("--size", type=int, default=224, help="image size in pixels")
-    parser.add_argument("--seed", type=int, default=0, help="reset seed")
-    parser.add_argument("--tasks", nargs="*", default=None, help="subset of task names (default: all)")
-    parser.add_argument("--shifts", action="store_true", help=f"only the test-time shifts, on {SHIFT_TASK}")
-    args = parser.parse_args(argv)
-    if args.shifts:
-        paths = write_shift_gallery(args.out, args.size, args.seed)
+def gallery(settings: GallerySettings) -> None:
+    out = Path(settings.out)
+    if settings.shifts:
+        paths = write_shift_gallery(out, settings.size, settings.seed)
     else:
-        paths = write_gallery(args.out, args.size, args.seed, args.tasks)
+        paths = write_gallery(out, settings.size, settings.seed, settings.tasks)
     total = sum(p.stat().st_size for p in paths)
-    print(f"wrote {len(paths)} images to {args.out} ({total / 1e6:.2f} MB)")
+    print(f"wrote {len(paths)} images to {out} ({total / 1e6:.2f} MB)")
+
+
+@hydra.main(config_path=str(config_dir()), config_name="gallery", version_base=HYDRA_VERSION_BASE)
+def gallery_app(cfg: DictConfig) -> None:
+    run_typed(gallery, cfg, GallerySettings)
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """The command line (``argv``: default ``sys.argv[1:]``)."""
+    run_command(gallery_app, lambda arguments: typed_settings("gallery", arguments, GallerySettings), argv)
 
 
 if __name__ == "__main__":

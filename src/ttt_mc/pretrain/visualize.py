@@ -1,41 +1,66 @@
-"""``python -m ttt_mc.pretrain.visualize``: MAE reconstructions of natural photographs as a PNG grid."""
+"""``python -m ttt_mc.pretrain.visualize [heldout=true] [num_images=6] [out=mae_reconstruction.png]``: MAE
+reconstructions of natural photographs as a PNG grid, a Hydra app on ``conf/visualize.yaml``."""
 
 from __future__ import annotations
 
-import argparse
+from collections.abc import Sequence
+from dataclasses import dataclass
 
+import hydra
+from omegaconf import DictConfig
+
+from ttt_mc._cli import run_command, run_typed, typed_settings
+from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
+from ttt_mc.errors import ConfigError
 from ttt_mc.models import build_mae
 from ttt_mc.pretrain.data import center_crops, heldout_crops, load_image_pool
 from ttt_mc.pretrain.reconstruction import reconstruction_grid
 
 
-def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--encoder", default="vit_tiny", help="size name (ttt_mc.models.SIZES)")
-    parser.add_argument("--checkpoint", default="builtin", help="MAE checkpoint with decoder, or 'builtin'")
-    parser.add_argument("--img-size", type=int, default=64)
-    parser.add_argument("--folder", default=None, help="image folder; default: the bundled training photographs")
-    parser.add_argument("--heldout", action="store_true", help="fixed crops of the held-out photographs instead")
-    parser.add_argument("--num-images", type=int, default=6)
-    parser.add_argument("--mask-ratio", type=float, default=0.75)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", default="mae_reconstruction.png")
-    return parser.parse_args(argv)
+@dataclass
+class VisualizeSettings:
+    """``conf/visualize.yaml``: which MAE, which photographs, how many, how masked, where the PNG goes."""
+
+    encoder: str = "vit_tiny"
+    checkpoint: str = "builtin"
+    img_size: int = 64
+    folder: str | None = None  # None: the bundled training photographs
+    heldout: bool = False
+    num_images: int = 6
+    mask_ratio: float = 0.75
+    seed: int = 0
+    out: str = "mae_reconstruction.png"
+
+    def __post_init__(self) -> None:
+        if self.num_images < 1:
+            raise ConfigError(f"num_images={self.num_images}: expected a positive number of images")
+        if self.img_size < 1:
+            raise ConfigError(f"img_size={self.img_size}: expected a positive image size in pixels")
+        if not 0 <= self.mask_ratio < 1:
+            raise ConfigError(f"mask_ratio={self.mask_ratio}: expected a number in [0, 1)")
 
 
-def main(argv: list[str] | None = None) -> None:
-    args = parse_args(argv)
-    if args.num_images <= 0:
-        raise SystemExit(f"--num-images must be positive, got {args.num_images}")
-    mae = build_mae(args.encoder, args.checkpoint, img_size=args.img_size)
-    if args.heldout:
-        images, source = heldout_crops(args.img_size, args.num_images), "held-out photos"
+def visualize(settings: VisualizeSettings) -> None:
+    mae = build_mae(settings.encoder, settings.checkpoint, img_size=settings.img_size)
+    if settings.heldout:
+        images, source = heldout_crops(settings.img_size, settings.num_images), "held-out photos"
     else:
-        images = center_crops(load_image_pool(args.folder, args.img_size), args.img_size, args.num_images)
-        source = args.folder or "training photos"
-    title = f"{args.encoder} {args.checkpoint} @ {args.img_size}px, mask {args.mask_ratio}, {source}"
-    path = reconstruction_grid(mae, images, args.out, args.mask_ratio, args.seed, title=title)
+        pool = load_image_pool(settings.folder, settings.img_size)
+        images = center_crops(pool, settings.img_size, settings.num_images)
+        source = settings.folder or "training photos"
+    title = f"{settings.encoder} {settings.checkpoint} @ {settings.img_size}px, mask {settings.mask_ratio}, {source}"
+    path = reconstruction_grid(mae, images, settings.out, settings.mask_ratio, settings.seed, title=title)
     print(f"wrote {path}")
+
+
+@hydra.main(config_path=str(config_dir()), config_name="visualize", version_base=HYDRA_VERSION_BASE)
+def visualize_app(cfg: DictConfig) -> None:
+    run_typed(visualize, cfg, VisualizeSettings)
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """The command line (``argv``: default ``sys.argv[1:]``)."""
+    run_command(visualize_app, lambda arguments: typed_settings("visualize", arguments, VisualizeSettings), argv)
 
 
 if __name__ == "__main__":

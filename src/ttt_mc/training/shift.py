@@ -1,30 +1,65 @@
 """The distribution shift TTT-MC attacks, made visible: MAE reconstruction before and after test-time training.
 
-    python -m ttt_mc.training.shift [--task franka_reach] [--image-size 64] [--rounds 20] [--out docs/images]
+    python -m ttt_mc.training.shift [task=franka_reach] [image_size=64] [rounds=20] [out=docs/images]
 
 It measures the masked-reconstruction loss of the packaged natural-image MAE on held-out natural photographs
 and on held-out wrist-camera frames of a task, then runs TTT rounds (the ``TTTHook`` of the training loop) on
 other frames of the same task and measures the task loss again, on the same held-out frames with the same
 masks. It writes reconstruction grids (natural, task before TTT, task after TTT) and prints the three losses.
+A Hydra app on ``conf/shift.yaml``.
 """
 
 from __future__ import annotations
 
-import argparse
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
+import hydra
 import torch
+from omegaconf import DictConfig
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
+from ttt_mc._cli import run_command, run_typed, typed_settings
+from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
 from ttt_mc.assembly.builders import random_action_frames
 from ttt_mc.envs import make_env
+from ttt_mc.envs.task_config import TaskConfig
+from ttt_mc.errors import ConfigError
 from ttt_mc.models import build_mae
 from ttt_mc.pretrain.data import center_crops, load_image_pool
 from ttt_mc.pretrain.reconstruction import masked_loss, reconstruction_grid
 from ttt_mc.ttt import TTTHook, TTTSettings
 
 GRID_ROWS = 4
+HELDOUT_FRAMES = 256
+TTT_BATCH_SIZE = 64
+
+
+@dataclass
+class ShiftSettings:
+    """``conf/shift.yaml``: whose wrist frames, at what size, how many for TTT, the TTT rounds and their optimizer,
+    where the grids go. ``steps``, ``lr`` and ``optimizer`` are checked as the hook's :class:`TTTSettings`."""
+
+    task: TaskConfig
+    image_size: int
+    frames: int
+    rounds: int
+    steps: int
+    lr: float
+    optimizer: str
+    out: str
+
+    def __post_init__(self) -> None:
+        for name in ("image_size", "frames", "rounds"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"{name}={getattr(self, name)}: expected a positive integer")
+        self.ttt_settings()
+
+    def ttt_settings(self) -> TTTSettings:
+        """The hook's settings: a round on every call, ``steps`` steps of ``optimizer`` at ``lr``."""
+        return TTTSettings(every_k=1, steps=self.steps, batch_size=TTT_BATCH_SIZE, lr=self.lr, optimizer=self.optimizer)
 
 
 def wrist_frames(task: str, count: int, image_size: int, seed: int, num_envs: int = 16) -> torch.Tensor:
@@ -36,41 +71,44 @@ def wrist_frames(task: str, count: int, image_size: int, seed: int, num_envs: in
         env.close()
 
 
-def main(argv: list[str] | None = None) -> dict[str, float]:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--task", default="franka_reach")
-    parser.add_argument("--image-size", type=int, default=64)
-    parser.add_argument("--frames", type=int, default=512, help="TTT frames (another seed gives the held-out set)")
-    parser.add_argument("--rounds", type=int, default=20, help="TTT rounds (each: the hook's steps)")
-    parser.add_argument("--steps", type=int, default=16)
-    parser.add_argument("--lr", type=float, default=1e-3)
-    parser.add_argument("--optimizer", default="sgd")
-    parser.add_argument("--out", type=Path, default=Path("docs/images"))
-    args = parser.parse_args(argv)
-
-    mae = build_mae("vit_tiny", checkpoint="builtin", img_size=args.image_size)
-    natural = center_crops(load_image_pool(None, args.image_size), args.image_size, 64)
-    train_frames = wrist_frames(args.task, args.frames, args.image_size, seed=1)
-    heldout = wrist_frames(args.task, 256, args.image_size, seed=2)
+def measure_shift(settings: ShiftSettings) -> dict[str, float]:
+    """The three masked-reconstruction losses (natural, task before and after TTT); writes the three grids."""
+    task, image_size, out = settings.task.name, settings.image_size, Path(settings.out)
+    mae = build_mae("vit_tiny", checkpoint="builtin", img_size=image_size)
+    natural = center_crops(load_image_pool(None, image_size), image_size, 64)
+    train_frames = wrist_frames(task, settings.frames, image_size, seed=1)
+    heldout = wrist_frames(task, HELDOUT_FRAMES, image_size, seed=2)
 
     losses = {"natural_loss": masked_loss(mae, natural), "task_loss_before_ttt": masked_loss(mae, heldout)}
-    args.out.mkdir(parents=True, exist_ok=True)
-    reconstruction_grid(mae, natural[:GRID_ROWS], args.out / "mae_natural.png", title="natural photographs")
-    before = args.out / "mae_task_before_ttt.png"
-    reconstruction_grid(mae, heldout[:GRID_ROWS], before, title=f"{args.task}: before TTT")
+    out.mkdir(parents=True, exist_ok=True)
+    reconstruction_grid(mae, natural[:GRID_ROWS], out / "mae_natural.png", title="natural photographs")
+    before = out / "mae_task_before_ttt.png"
+    reconstruction_grid(mae, heldout[:GRID_ROWS], before, title=f"{task}: before TTT")
 
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(len(train_frames)))
     buffer.extend(TensorDict({"pixels": train_frames}, [len(train_frames)]))
-    settings = TTTSettings(every_k=1, steps=args.steps, batch_size=64, lr=args.lr, optimizer=args.optimizer)
-    hook = TTTHook(mae, buffer, settings)
-    for _ in range(args.rounds):
+    hook = TTTHook(mae, buffer, settings.ttt_settings())
+    for _ in range(settings.rounds):
         hook()
     losses["task_loss_after_ttt"] = masked_loss(mae, heldout)
-    after = args.out / "mae_task_after_ttt.png"
-    reconstruction_grid(mae, heldout[:GRID_ROWS], after, title=f"{args.task}: after TTT")
-    for name, value in losses.items():
-        print(f"{name}={value:.4f}")
+    after = out / "mae_task_after_ttt.png"
+    reconstruction_grid(mae, heldout[:GRID_ROWS], after, title=f"{task}: after TTT")
     return losses
+
+
+def shift(settings: ShiftSettings) -> None:
+    for name, value in measure_shift(settings).items():
+        print(f"{name}={value:.4f}")
+
+
+@hydra.main(config_path=str(config_dir()), config_name="shift", version_base=HYDRA_VERSION_BASE)
+def shift_app(cfg: DictConfig) -> None:
+    run_typed(shift, cfg, ShiftSettings)
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """The command line (``argv``: default ``sys.argv[1:]``)."""
+    run_command(shift_app, lambda arguments: typed_settings("shift", arguments, ShiftSettings), argv)
 
 
 if __name__ == "__main__":

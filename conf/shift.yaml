@@ -1,0 +1,23 @@
+# The shift TTT attacks, made visible: python -m ttt_mc.training.shift [task=franka_reach] [image_size=64]
+#   [rounds=20] [out=docs/images] (or ttt-mc-shift ...). The types: ttt_mc.training.shift.ShiftSettings
+defaults:
+  - task: franka_reach   # whose wrist frames (conf/task; only its name is used)
+  - override hydra/job_logging: disabled
+  - override hydra/hydra_logging: disabled
+  - _self_
+
+image_size: 64      # image size in pixels
+frames: 512         # TTT frames (another seed gives the 256 held-out frames)
+rounds: 20          # TTT rounds (each: the hook's steps)
+steps: 16           # TTT steps per round
+lr: 1.0e-3          # TTT learning rate
+optimizer: sgd      # sgd | adam | adamw
+out: docs/images    # the folder of the three reconstruction grids
+
+hydra:              # writes only the grids: no Hydra output folder
+  run:
+    dir: .
+  output_subdir: null
+  help:
+    header: "python -m ttt_mc.training.shift [task=franka_reach] [image_size=64] [rounds=20] [out=docs/images]: MAE reconstruction loss before and after TTT\n"
+    template: "${hydra.help.header}\n== Config ==\nOverride anything in the config (key=value)\n\n$CONFIG\n${hydra.help.footer}"
