@@ -1,4 +1,4 @@
-"""Seconds per iteration of the default oracle and mvp runs alone and on cores another job shares (issue 24).
+"""Seconds per iteration of the default oracle and mvp runs alone and on cores another job shares.
 
 Three situations, alternated side by side within each repeat so that outside load hits them alike: the run alone;
 the run started beside a default ``method=mvp`` run of the package (already in its training loop); the run started
@@ -6,7 +6,7 @@ beside a plain 2-thread torch matmul loop. Each measured run is ``python -m ttt_
 at the CPU preset, as a user starts it (so it picks its OpenMP spin from the cores free at its start,
 :mod:`ttt_mc._openmp`); its time per iteration is the loop's own (``collect_s + update_s + ttt_s``, first iteration
 dropped). ``--fixed-spin`` also times each situation with ``GOMP_SPINCOUNT=30000`` forced (the CLI's setting
-before issue 24), for a before/after comparison.
+before it chose the spin from the free cores), for a before/after comparison.
 
     python benchmarks/shared_cores.py [--iterations 6] [--repeats 1] [--methods oracle mvp] [--fixed-spin]
 
@@ -122,7 +122,11 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=6, help="timed iterations per measured run")
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--methods", nargs="+", default=["oracle", "mvp"])
-    parser.add_argument("--fixed-spin", action="store_true", help="also time GOMP_SPINCOUNT=30000 (before issue 24)")
+    parser.add_argument(
+        "--fixed-spin",
+        action="store_true",
+        help="also time GOMP_SPINCOUNT=30000 (the CLI before it chose the spin from the free cores)",
+    )
     args = parser.parse_args()
 
     spins = {"chosen at start": None, **({"fixed 30000": "30000"} if args.fixed_spin else {})}

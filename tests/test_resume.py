@@ -191,7 +191,7 @@ class StopHere(Exception):
 
 
 def test_a_ttt_variant_with_an_anchor_resumes_exactly(tmp_path, monkeypatch):
-    """The anchored variant (issue 22) carries its pre-TTT reference encoder in the checkpoint: the run stopped after
+    """The anchored variant carries its pre-TTT reference encoder in the checkpoint: the run stopped after
     its first checkpoint and resumed writes the curve of the run left alone, TTT loss (anchor term included)
     too."""
     anchored = ["method.ttt.anchor=features", "method.ttt.anchor_weight=5.0", "method.ttt.trainable=last_blocks"]

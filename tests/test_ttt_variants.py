@@ -1,4 +1,4 @@
-"""TTT variants (issue 22): each option does what it says, the defaults are the paper's TTT bit for bit, an anchor's
+"""TTT variants: each option does what it says, the defaults are the paper's TTT bit for bit, an anchor's
 reference resumes exactly, and bad values are refused by name."""
 
 import copy

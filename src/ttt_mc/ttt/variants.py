@@ -1,4 +1,4 @@
-"""TTT variants that might keep what the policy needs while the encoder adapts (issue 22).
+"""TTT variants that might keep what the policy needs while the encoder adapts.
 
 Masked reconstruction of the robot's own wrist frames can pull the encoder away from the goal, a few pixels inside
 one patch. Each variant changes one part of the paper's step; every default is the paper's TTT:
