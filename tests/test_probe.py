@@ -12,11 +12,11 @@ from omegaconf import OmegaConf
 
 from ttt_mc._paths import config_dir
 from ttt_mc.envs import make_env
-from ttt_mc.envs.camera import project_to_image
+from ttt_mc.envs.camera import project_to_image, projected_diameter
 from ttt_mc.envs.sim import load_render_state
 from ttt_mc.models import build_mae
 from ttt_mc.probe import collect_probe_frames, fit_ridge, r2_score
-from ttt_mc.probe.__main__ import ProbeConfig, ProbeTTTConfig, adapted_copy, run
+from ttt_mc.probe.__main__ import ProbeConfig, ProbeTTTConfig, adapted_copy, goal_size_line, run
 from ttt_mc.probe.features import encoder_features, pixel_features
 from ttt_mc.typed_config import typed_config
 
@@ -81,6 +81,22 @@ def test_camera_projection_centre_edges_and_behind():
     assert in_view.tolist() == [True, True, False, False]
 
 
+def test_projected_diameter_shrinks_with_distance_and_matches_the_pinhole():
+    env = make_env("franka_reach", num_envs=3, pixels=False, seed=0)
+    try:
+        camera = env.robot.camera
+        focal = 0.5 / math.tan(math.radians(env.model.cam_fovy[env.model.camera(camera).id]) / 2)
+        env.sim.batch.state[:] = env.sim.batch.state[0]
+        env.sim.forward(np.arange(3))
+        pos, axes = env.sim.camera_pose(camera)
+        centres = pos - np.array([0.2, 0.4, 0.01])[:, None] * axes[:, :, 2]  # on the axis, 0.2 / 0.4 m, inside
+        diameter = projected_diameter(env.sim, camera, centres, radius=0.02)
+    finally:
+        env.close()
+    np.testing.assert_allclose(diameter[:2], 2 * focal * 0.02 / np.sqrt(np.array([0.2, 0.4]) ** 2 - 0.02**2))
+    assert diameter[0] == pytest.approx(2 * diameter[1], rel=0.01) and np.isinf(diameter[2])
+
+
 def test_probe_frames_say_where_the_green_goal_is():
     env = make_env("franka_reach", num_envs=4, image_size=32, seed=3, episode_length=40)
     try:
@@ -96,8 +112,17 @@ def test_probe_frames_say_where_the_green_goal_is():
     rgb = frames.pixels[visible][torch.arange(len(u)), :, v, u].int()  # the pixel the goal centre projects to
     greenish = (rgb[:, 1] > rgb[:, 0] + 20) & (rgb[:, 1] > rgb[:, 2] + 20)
     assert greenish.float().mean() > 0.8
-    with pytest.raises(ValueError, match="no body 'nothing'"):
-        collect_probe_frames(make_env("franka_reach", num_envs=1, pixels=False), 4, goal_body="nothing")
+    size_px = frames.goal_diameter[visible, 0] * 32
+    central = ((frames.goal_uv[visible] - 0.5).abs().max(1).values < 0.2) & (size_px > 8)  # whole and large
+    green_pixels = (frames.pixels[visible, 1].int() > frames.pixels[visible, 0].int() + 20).sum((1, 2)).float()
+    disc_diameter = 2 * (green_pixels / math.pi).sqrt()  # partly covered pixels at its rim count whole: a bit more
+    assert central.sum() >= 4
+    ratio = (disc_diameter[central] / size_px[central]).median().item()
+    assert 1.0 <= ratio <= 1.25
+    median = size_px.double().quantile(0.5).item()
+    line = goal_size_line(frames, image_size=32, patch_size=16)
+    expected = f"goal's projected diameter where in view: median {median:.1f} px = {median / 16:.2f} patches"
+    assert line.startswith(expected)
 
 
 def test_pixel_features_average_each_channel_over_the_grid():

@@ -29,6 +29,7 @@ from ttt_mc.envs.task_config import TaskConfig
 from ttt_mc.errors import ConfigError, exit_on
 from ttt_mc.models import MaskedAutoencoderViT, build_mae
 from ttt_mc.models.encoder_config import EncoderConfig
+from ttt_mc.models.mae import SIZES
 from ttt_mc.probe.features import FEATURES, encoder_features, pixel_features
 from ttt_mc.probe.frames import ProbeFrames, collect_probe_frames
 from ttt_mc.probe.ridge import RidgeProbe, fit_ridge, r2_score
@@ -183,12 +184,27 @@ def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
     return table
 
 
+def goal_size_line(frames: ProbeFrames, image_size: int, patch_size: int) -> str:
+    """How big the goal is where it is in view: its projected diameter in pixels and in patches (median and the
+    10th-90th percentiles), what a patch token has to carry of it."""
+    visible = frames.in_view[:, 0] > 0.5
+    if not visible.any():
+        return "goal never in view in the test frames"
+    pixels = frames.goal_diameter[visible, 0].double() * image_size
+    low, median, high = torch.quantile(pixels, torch.tensor([0.1, 0.5, 0.9], dtype=torch.float64)).tolist()
+    return (
+        f"goal's projected diameter where in view: median {median:.1f} px = {median / patch_size:.2f} patches of "
+        f"{patch_size} px (10-90 %: {low:.1f}-{high:.1f} px)"
+    )
+
+
 def print_table(table: dict[tuple[str, str], ProbeScores], test: ProbeFrames, cfg: ProbeConfig) -> None:
     share = test.in_view.mean().item()
     print(
         f"{cfg.task.name}, {cfg.image_size} px: {len(test)} test frames, goal in view in {share:.0%} "
         f"(majority-class accuracy {max(share, 1 - share):.2f}); R^2 on the test frames"
     )
+    print(goal_size_line(test, cfg.image_size, SIZES[cfg.encoder.name].patch_size))
     print("| encoder | feature | in view: accuracy | in view: R^2 | goal u: R^2 | goal v: R^2 | task state: R^2 |")
     print("|---|---|---|---|---|---|---|")
     for (name, feature), s in table.items():
