@@ -14,6 +14,7 @@ from ttt_mc._paths import config_dir
 from ttt_mc.envs import make_env
 from ttt_mc.envs.camera import project_to_image
 from ttt_mc.envs.sim import load_render_state
+from ttt_mc.errors import ConfigError
 from ttt_mc.models import build_mae
 from ttt_mc.probe import collect_probe_frames, fit_ridge, r2_score
 from ttt_mc.probe.__main__ import ProbeConfig, ProbeTTTConfig, adapted_copy, run
@@ -157,6 +158,15 @@ def test_the_probe_takes_every_ttt_option_of_the_method():
     assert set(method) - training_only <= {spec.name for spec in dataclasses.fields(ProbeTTTConfig)}
     ttt = probe_ttt("ttt.rounds=20", "ttt.steps=64", "ttt.trainable=norms", "ttt.anchor=features")
     assert (ttt.rounds, ttt.steps, ttt.trainable, ttt.anchor) == (20, 64, "norms", "features")
+
+
+@pytest.mark.parametrize("name", ["batch_size", "lr", "trainable", "anchor_weight"])
+def test_the_probe_takes_its_ttt_settings_from_probe_yaml_and_has_no_defaults_of_its_own(name):
+    """Unlike method.ttt's variants (defaults for old runs), every probe ttt key must be given."""
+    with pytest.raises(ConfigError, match=rf"^ttt.{name} is missing: expected "):
+        probe_ttt(f"~ttt.{name}")
+    settings = probe_ttt("ttt.steps=3", "ttt.anchor=weights").settings(every_k=1)
+    assert (settings.every_k, settings.steps, settings.anchor, settings.batch_size) == (1, 3, "weights", 64)
 
 
 def test_probe_ttt_block_states_the_steps_of_a_cpu_long_run():

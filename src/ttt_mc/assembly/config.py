@@ -14,7 +14,7 @@ import math
 import os
 import warnings
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import torch
 from omegaconf import DictConfig
@@ -29,7 +29,7 @@ from ttt_mc.models.checkpoints import CheckpointError, check_checkpoint
 from ttt_mc.models.encoder_config import EncoderConfig
 from ttt_mc.models.mae import SIZES
 from ttt_mc.models.policy import IMAGE_FEATURES
-from ttt_mc.ttt.settings import VARIANT_DEFAULTS, TTTSettings
+from ttt_mc.ttt.settings import VARIANT_DEFAULTS, TTTRoundConfig, TTTSettings
 from ttt_mc.typed_config import (
     MAX_COUNT,
     count,
@@ -47,24 +47,15 @@ LOGGERS = ("csv", "tensorboard", "wandb", "none")  # TorchRL loggers under <run>
 
 
 @dataclass(kw_only=True)
-class TTTConfig:
-    """``method.ttt``: whether the encoder adapts, and the :class:`TTTSettings` it adapts with (their rules)."""
+class TTTConfig(TTTRoundConfig, variant_defaults=VARIANT_DEFAULTS):
+    """``method.ttt``: whether the encoder adapts, and the :class:`TTTSettings` it adapts with (their rules). The
+    variants' defaults, the paper's TTT, fill in for runs saved before the variants existed."""
 
     enabled: bool
     every_k: int = rule_of(TTTSettings, "every_k")
     steps: int | str = count_or("epoch")  # epoch: one pass over the batch just collected
-    batch_size: int = rule_of(TTTSettings, "batch_size")
-    mask_ratio: float = rule_of(TTTSettings, "mask_ratio")
-    optimizer: str = rule_of(TTTSettings, "optimizer")
-    lr: float = rule_of(TTTSettings, "lr")
     decoder_warmup_steps: int = rule_of(TTTSettings, "decoder_warmup_steps")
     decoder_warmup_frames: int = rule_of(TTTSettings, "decoder_warmup_frames")
-    # TTT variants (ttt_mc.ttt.variants); the defaults, the paper's TTT, fill in for runs saved before they existed
-    loss_on_visible: bool = rule_of(TTTSettings, "loss_on_visible", default=VARIANT_DEFAULTS["loss_on_visible"])
-    trainable: str = rule_of(TTTSettings, "trainable", default=VARIANT_DEFAULTS["trainable"])
-    last_blocks: int = rule_of(TTTSettings, "last_blocks", default=VARIANT_DEFAULTS["last_blocks"])
-    anchor: str = rule_of(TTTSettings, "anchor", default=VARIANT_DEFAULTS["anchor"])
-    anchor_weight: float = rule_of(TTTSettings, "anchor_weight", default=VARIANT_DEFAULTS["anchor_weight"])
 
 
 @dataclass(kw_only=True)
@@ -149,8 +140,7 @@ class TrainConfig:
         ttt = self.method.ttt
         if ttt is None or not ttt.enabled:
             return None
-        steps = ttt_steps_per_round(ttt.steps, self.scale.frames_per_batch, ttt.batch_size)
-        return TTTSettings(**{spec.name: getattr(ttt, spec.name) for spec in fields(TTTSettings)} | {"steps": steps})
+        return ttt.settings(steps=ttt_steps_per_round(ttt.steps, self.scale.frames_per_batch, ttt.batch_size))
 
 
 # ---- checks across values ----

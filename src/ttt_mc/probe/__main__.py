@@ -15,7 +15,7 @@ other episodes (another env seed). A last row probes the raw pixels, averaged ov
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import hydra
 import torch
@@ -32,8 +32,9 @@ from ttt_mc.models.encoder_config import EncoderConfig
 from ttt_mc.probe.features import FEATURES, encoder_features, pixel_features
 from ttt_mc.probe.frames import ProbeFrames, collect_probe_frames
 from ttt_mc.probe.ridge import RidgeProbe, fit_ridge, r2_score
-from ttt_mc.ttt import TTTHook, TTTSettings
-from ttt_mc.typed_config import MAX_COUNT, count, rule_of, setting, typed_config, unit_interval
+from ttt_mc.ttt import TTTHook
+from ttt_mc.ttt.settings import TTTRoundConfig
+from ttt_mc.typed_config import MAX_COUNT, count, setting, typed_config, unit_interval
 
 VALIDATION_ENV_FRACTION = 0.25  # the last quarter of the fitting envs choose the ridge penalty
 MIN_FRAMES = 8  # fewer selected frames than this in a split: no score
@@ -46,26 +47,12 @@ STEPS_PER_ROUND = (
 
 
 @dataclass(kw_only=True)
-class ProbeTTTConfig:
+class ProbeTTTConfig(TTTRoundConfig):
     """``ttt``: the training loop's TTT round, called ``rounds`` times on the fitting frames; the other fields are
     ``method.ttt``'s of the same name (their rules), the TTT variants included."""
 
     rounds: int = count(minimum=0)
     steps: int = setting(STEPS_PER_ROUND, lambda value: 1 <= value <= MAX_COUNT)
-    batch_size: int = rule_of(TTTSettings, "batch_size")
-    mask_ratio: float = rule_of(TTTSettings, "mask_ratio")
-    optimizer: str = rule_of(TTTSettings, "optimizer")
-    lr: float = rule_of(TTTSettings, "lr")
-    loss_on_visible: bool = rule_of(TTTSettings, "loss_on_visible")
-    trainable: str = rule_of(TTTSettings, "trainable")
-    last_blocks: int = rule_of(TTTSettings, "last_blocks")
-    anchor: str = rule_of(TTTSettings, "anchor")
-    anchor_weight: float = rule_of(TTTSettings, "anchor_weight")
-
-    def settings(self) -> TTTSettings:
-        """A round per call (``every_k=1``) with these settings."""
-        shared = {spec.name for spec in fields(TTTSettings)} & {spec.name for spec in fields(self)}
-        return TTTSettings(every_k=1, **{name: getattr(self, name) for name in sorted(shared)})
 
 
 @dataclass(kw_only=True)
@@ -142,7 +129,7 @@ def adapted_copy(
     adapted = copy.deepcopy(mae)
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(len(pixels)))
     buffer.extend(TensorDict({"pixels": pixels}, [len(pixels)]))
-    hook = TTTHook(adapted, buffer, ttt.settings(), autocast=autocast)
+    hook = TTTHook(adapted, buffer, ttt.settings(every_k=1), autocast=autocast)  # a round per call
     for _ in range(ttt.rounds):
         hook()
     return adapted

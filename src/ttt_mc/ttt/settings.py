@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any
 
-from ttt_mc.typed_config import check_rules, count, learning_rate, one_of, setting, unit_interval
+from ttt_mc.typed_config import check_rules, count, learning_rate, one_of, rule_of, setting, unit_interval
 
 OPTIMIZERS = ("sgd", "adam", "adamw")
 TRAINABLE = ("all", "norms", "last_blocks")
@@ -54,3 +56,36 @@ class TTTSettings:
 
     def __post_init__(self) -> None:
         check_rules(type(self), self)
+
+
+@dataclass(kw_only=True)
+class TTTRoundConfig:
+    """The fields a command's TTT config (``method.ttt``, the probe's ``ttt``) shares with :class:`TTTSettings`,
+    with their rules: what a round trains on and with, then the TTT variant.
+
+    Every field is required; a subclass declared ``class X(TTTRoundConfig, variant_defaults=VARIANT_DEFAULTS)``
+    gives the variant fields those defaults instead (their rules kept).
+    """
+
+    batch_size: int = rule_of(TTTSettings, "batch_size")
+    mask_ratio: float = rule_of(TTTSettings, "mask_ratio")
+    optimizer: str = rule_of(TTTSettings, "optimizer")
+    lr: float = rule_of(TTTSettings, "lr")
+    loss_on_visible: bool = rule_of(TTTSettings, "loss_on_visible")
+    trainable: str = rule_of(TTTSettings, "trainable")
+    last_blocks: int = rule_of(TTTSettings, "last_blocks")
+    anchor: str = rule_of(TTTSettings, "anchor")
+    anchor_weight: float = rule_of(TTTSettings, "anchor_weight")
+
+    def __init_subclass__(cls, variant_defaults: Mapping[str, object] | None = None, **kwargs: Any) -> None:
+        """Runs before ``@dataclass`` reads the subclass: the fields declared here again, with these defaults."""
+        super().__init_subclass__(**kwargs)
+        for name, default in (variant_defaults or {}).items():
+            cls.__annotations__[name] = TTTRoundConfig.__annotations__[name]
+            setattr(cls, name, rule_of(TTTSettings, name, default=default))
+
+    def settings(self, **resolved: Any) -> TTTSettings:
+        """The :class:`TTTSettings` of this config's fields of the same names, ``resolved`` replacing or adding
+        some (``steps: epoch`` counted, ``every_k``); bad values raise a ConfigError naming the field."""
+        shared = {spec.name for spec in fields(TTTSettings)} & {spec.name for spec in fields(self)}
+        return TTTSettings(**({name: getattr(self, name) for name in shared} | resolved))
