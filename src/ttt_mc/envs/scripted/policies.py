@@ -85,18 +85,8 @@ class ArmPolicy:
 class ReachPolicy(ArmPolicy):
     """Move the grasp point onto the state's ``goal_pos``; orientation is left free. Works for any arm."""
 
-    def __init__(
-        self,
-        model: mujoco.MjModel,
-        robot: RobotDescription,
-        layout: StateLayout,
-        sites: Sequence[str] | None = None,
-    ) -> None:
-        super().__init__(model, robot, layout, sites)
-        self.goal = layout["goal_pos"]
-
     def __call__(self, state: np.ndarray) -> np.ndarray:
-        return self._act(state, state[self.goal], None, 0.0)
+        return self._act(state, state[self.layout["goal_pos"]], None, 0.0)
 
 
 class Phase(enum.Enum):
