@@ -28,17 +28,18 @@ from flops import encoder_flops_per_image, matmul_peak  # noqa: E402
 from hydra import compose, initialize_config_dir  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
 from tensordict import TensorDict  # noqa: E402
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer  # noqa: E402
 from torchrl.objectives import ClipPPOLoss  # noqa: E402
 from torchrl.objectives.value import GAE  # noqa: E402
 
 from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir  # noqa: E402
+from ttt_mc.assembly.builders import build_buffer  # noqa: E402
 from ttt_mc.assembly.config import validate_config  # noqa: E402
 from ttt_mc.assembly.from_config import (  # noqa: E402
     env_from_config,
     loss_from_config,
     mae_from_config,
     policy_from_config,
+    ttt_hook_from_config,
 )
 from ttt_mc.envs.pixmc_env import PixMCEnv  # noqa: E402
 from ttt_mc.envs.render import LocalRenderer, RenderPool  # noqa: E402
@@ -47,7 +48,6 @@ from ttt_mc.models.mae import vit_size  # noqa: E402
 from ttt_mc.models.policy import FrozenFeatureExtractor, GaussianActorHead  # noqa: E402
 from ttt_mc.models.precision import cpu_has_fast_bf16  # noqa: E402
 from ttt_mc.training import ppo, train  # noqa: E402
-from ttt_mc.ttt import TTTHook  # noqa: E402
 
 STAGES = ("render", "physics", "env (reward, obs)", "encoder", "policy", "PPO update", "TTT", "everything else")
 TIMED = (
@@ -200,12 +200,12 @@ def stages_alone(cfg: DictConfig) -> dict[str, float]:
 
 
 def ttt_round_alone(cfg: DictConfig, mae, pixels: torch.Tensor) -> float:
-    """Seconds of one TTT round (``method.ttt``) on a buffer of one iteration's worth of frames."""
+    """Seconds of one TTT round (``method.ttt``) of the loop's hook, on the loop's buffer holding one iteration's
+    worth of frames."""
     frames = cfg.scale.num_envs * cfg.scale.horizon
-    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(frames))
+    buffer = build_buffer(frames, cfg.ppo.minibatches, torch.device("cpu"))
     buffer.extend(TensorDict({"pixels": pixels[torch.randint(len(pixels), (frames,))]}, batch_size=[frames]))
-    hook = TTTHook(mae, buffer, validate_config(cfg).ttt_settings(), autocast=cfg.autocast)
-    return time_per_call(hook.adapt, 1)
+    return time_per_call(ttt_hook_from_config(validate_config(cfg), mae, buffer).adapt, 1)
 
 
 def encoder_floor(cfg: DictConfig) -> float:

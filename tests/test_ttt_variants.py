@@ -14,6 +14,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from ttt_mc._paths import config_dir
 from ttt_mc.assembly.config import TTTConfig, validate_config
+from ttt_mc.assembly.from_config import ttt_hook_from_config
 from ttt_mc.errors import ConfigError
 from ttt_mc.models import build_mae, normalize_pixels
 from ttt_mc.models.mae import NORM_PIX_EPS
@@ -270,19 +271,22 @@ def test_deployment_adapts_as_the_variant_says_and_anchors_to_the_trained_encode
 
 
 def test_the_training_loop_builds_its_hook_with_the_methods_variant():
-    """The training loop's hook takes the typed config's ttt_settings(): the method's variant reaches it."""
+    """The training loop's hook (ttt_hook_from_config) takes the typed config's ttt_settings(): the method's variant
+    reaches it."""
     overrides = ("method.ttt.trainable=norms", "method.ttt.anchor=features", "method.ttt.anchor_weight=3.0")
-    settings = validate_config(composed(*overrides)).ttt_settings()
-    hook = TTTHook(tiny_mae(), pixel_buffer(), settings, autocast=False)
+    config = validate_config(composed(*overrides))
+    hook = ttt_hook_from_config(config, tiny_mae(), pixel_buffer())
+    assert hook.settings == config.ttt_settings() and hook.adaptation.autocast == config.autocast
     variant = hook.adaptation.variant
     assert (variant.anchor, variant.anchor_weight, variant.reference is not None) == ("features", 3.0, True)
     assert {name for name, _ in variant.adapted} == {n for n, _ in tiny_mae().encoder.named_parameters() if "norm" in n}
     saved_before_the_variants = composed()
     for name in VARIANT_DEFAULTS:
         del saved_before_the_variants["method"]["ttt"][name]
-    plain_settings = validate_config(saved_before_the_variants).ttt_settings()
-    plain = TTTHook(tiny_mae(), pixel_buffer(), plain_settings, autocast=False)
+    plain = ttt_hook_from_config(validate_config(saved_before_the_variants), tiny_mae(), pixel_buffer())
     assert plain.adaptation.variant.reference is None and len(plain.adaptation.variant.fixed) == 0
+    not_adapting = validate_config(composed("method.ttt.enabled=false"))
+    assert ttt_hook_from_config(not_adapting, tiny_mae(), pixel_buffer()) is None
 
 
 def test_evaluation_builds_its_deployment_adapter_with_the_adapt_blocks_variant():

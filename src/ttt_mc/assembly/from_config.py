@@ -1,14 +1,17 @@
-"""A run's config read into the explicit arguments of the builders: the env, the MAE, the policy and the loss.
+"""A run's config read into the explicit arguments of the builders: the env, the MAE, the policy, the loss and
+the TTT hook.
 
 Training (``ppo.build_training``), evaluation (``ttt_mc.evaluation``) and the benchmarks rebuild a run the same
 way through these functions, so a config key is mapped to a builder argument in one place only. Training passes
-its typed :class:`TrainConfig`; evaluation still passes the run folder's saved config, read by attribute alike.
+its typed :class:`TrainConfig`; evaluation still passes the run folder's saved config, read by attribute alike
+(the hook needs the typed config: it resolves ``steps: epoch``).
 """
 
 from __future__ import annotations
 
 import torch
 from omegaconf import DictConfig
+from torchrl.data import ReplayBuffer
 from torchrl.envs import EnvBase, TransformedEnv
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
@@ -17,6 +20,7 @@ from ttt_mc.assembly.builders import PolicyModules, build_env, build_loss, build
 from ttt_mc.assembly.config import TrainConfig
 from ttt_mc.devices import resolve_device
 from ttt_mc.models import CheckpointInfo, MaskedAutoencoderViT
+from ttt_mc.ttt import TTTHook
 
 RunConfig = TrainConfig | DictConfig
 
@@ -74,3 +78,12 @@ def loss_from_config(cfg: RunConfig, policy: PolicyModules) -> tuple[ClipPPOLoss
         gamma=ppo.gamma,
         gae_lambda=ppo.gae_lambda,
     )
+
+
+def ttt_hook_from_config(cfg: TrainConfig, mae: MaskedAutoencoderViT | None, buffer: ReplayBuffer) -> TTTHook | None:
+    """The training loop's TTT hook: ``method.ttt``'s settings on ``buffer``'s pixels, seeded by the run; None when
+    the encoder does not adapt."""
+    settings = cfg.ttt_settings()
+    if settings is None:
+        return None
+    return TTTHook(mae, buffer, settings, autocast=cfg.autocast, seed=cfg.seed)

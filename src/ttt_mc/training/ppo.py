@@ -37,7 +37,13 @@ from ttt_mc.assembly.builders import (
     warm_up_decoder_if_missing,
 )
 from ttt_mc.assembly.config import TrainConfig, set_torch_threads, total_iterations
-from ttt_mc.assembly.from_config import env_from_config, loss_from_config, mae_from_config, policy_from_config
+from ttt_mc.assembly.from_config import (
+    env_from_config,
+    loss_from_config,
+    mae_from_config,
+    policy_from_config,
+    ttt_hook_from_config,
+)
 from ttt_mc.assembly.run_dir import RunDir
 from ttt_mc.devices import resolve_device
 from ttt_mc.models import MaskedAutoencoderViT
@@ -216,7 +222,7 @@ def build_training(cfg: TrainConfig, device: torch.device, *, fresh: bool) -> Tr
         optimizer=torch.optim.Adam(loss_module.parameters(), lr=lr0, fused=True),  # one kernel, not one per tensor
         lr0=lr0,
         buffer=buffer,
-        ttt=None if ttt is None else TTTHook(mae, buffer, ttt, autocast=cfg.autocast, seed=cfg.seed),
+        ttt=ttt_hook_from_config(cfg, mae, buffer),
         collector=build_collector(env, policy.rollout_policy, frames_per_batch=frames_per_batch, device=device),
     )
 
