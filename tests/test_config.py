@@ -300,6 +300,24 @@ def test_the_parameter_count_built_on_meta_is_the_real_models(encoder, image_siz
     assert memory_module.mae_parameter_count(encoder, image_size) == sum(p.numel() for p in real.parameters())
 
 
+@pytest.mark.parametrize("anchor", ["weights", "features"])
+def test_a_ttt_anchor_adds_one_encoder_copy_to_the_estimate_and_nothing_else_does(anchor):
+    """The anchor keeps a frozen copy of the encoder (ttt.variants): its parameters and buffers, fp32, on device."""
+    encoder = build_mae("vit_tiny", img_size=32).encoder
+    copy_bytes = 4 * (sum(p.numel() for p in encoder.parameters()) + sum(b.numel() for b in encoder.buffers()))
+    plain = estimate_memory(validate_config(composed()))
+    anchored = estimate_memory(validate_config(composed(f"method.ttt.anchor={anchor}")))
+    assert sum(anchored.parts.values()) - sum(plain.parts.values()) == copy_bytes
+    assert anchored.total(on_device=True) - plain.total(on_device=True) == copy_bytes
+    other_variant = estimate_memory(validate_config(composed("method.ttt.trainable=norms", "method.ttt.anchor=none")))
+    assert other_variant.parts == plain.parts
+    not_adapting = ("method.ttt.enabled=false", "method.ttt.anchor=none")
+    anchored_not_adapting = ("method.ttt.enabled=false", f"method.ttt.anchor={anchor}")
+    assert estimate_memory(validate_config(composed(*anchored_not_adapting))).parts == (
+        estimate_memory(validate_config(composed(*not_adapting))).parts
+    ), "no TTT, no reference copy"
+
+
 def test_the_paper_estimate_covers_the_measured_peak(monkeypatch):
     """``benchmarks/soak.py --peak`` on a 2-core machine, ``scale=paper`` with a TTT round: 8,193 MiB in the main
     process and 1,328 MiB per render worker, 10,849 MiB with two workers (the estimate said 7,396)."""

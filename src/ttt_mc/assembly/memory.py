@@ -50,6 +50,14 @@ def mae_parameter_count(encoder: str, image_size: int) -> int:
         return sum(p.numel() for p in build_mae(encoder, img_size=image_size).parameters())
 
 
+def encoder_state_bytes(encoder: str, image_size: int) -> int:
+    """Bytes of the ``encoder`` MAE's encoder alone at ``image_size``, parameters and buffers, built on ``meta``:
+    what a copy of it holds (the TTT anchor's reference, :mod:`ttt_mc.ttt.variants`)."""
+    with torch.device("meta"):
+        vit = build_mae(encoder, img_size=image_size).encoder
+    return sum(t.numel() * t.element_size() for t in (*vit.parameters(), *vit.buffers()))
+
+
 def vit_activation_bytes(size: ViTSize, image_size: int, images: int, mask_ratio: float, training: bool) -> int:
     """Activations of ``images`` through the encoder (and, training, the decoder), fp32.
 
@@ -108,12 +116,21 @@ def estimate_memory(config: TrainConfig) -> MemoryEstimate:
             parts["render workers"] = workers
         weights = 4 * mae_parameter_count(config.encoder.name, scale.image_size)
         parts["MAE and TTT optimizer"] = weights * (4 if ttt else 1)
+        if ttt and ttt.anchor != "none":  # the frozen pre-TTT encoder the anchor pulls towards
+            parts["TTT anchor reference"] = encoder_state_bytes(config.encoder.name, scale.image_size)
         activations = vit_activation_bytes(size, scale.image_size, 2 * scale.num_envs, 0.0, training=False)
         if ttt:
             trained = vit_activation_bytes(size, scale.image_size, max(ttt.batch_size, 64), ttt.mask_ratio, True)
             activations = max(activations, trained)
         parts["ViT activations"] = activations
-    on_device = ("rollout tensors", "policy and optimizer", "pixel buffers", "MAE and TTT optimizer", "ViT activations")
+    on_device = (
+        "rollout tensors",
+        "policy and optimizer",
+        "pixel buffers",
+        "MAE and TTT optimizer",
+        "TTT anchor reference",
+        "ViT activations",
+    )
     return MemoryEstimate(parts, on_device)
 
 
