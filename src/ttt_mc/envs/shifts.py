@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Mapping, Sequence
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import mujoco
 import numpy as np
@@ -77,97 +77,88 @@ def with_scene_edit(task: TaskSpec, edit: SceneEdit) -> TaskSpec:
     return dataclasses.replace(task, add_props=add_props)
 
 
+def scene_shift(option: str, presets: Mapping | tuple, edit: Callable[[mujoco.MjSpec, Any], None]) -> TaskOption:
+    """The shift ``option``: ``None`` is the plain task, a name of ``presets`` the task with ``edit(spec, preset)``
+    after its props (a tuple's presets are their names)."""
+
+    def shift(task: TaskSpec, value: object) -> TaskSpec:
+        if value is None:
+            return task
+        preset = _choice(option, value, presets)
+        return with_scene_edit(task, lambda spec: edit(spec, preset))
+
+    return shift
+
+
 # --- scene shifts --------------------------------------------------------------------------------------------
-def lighting(task: TaskSpec, value: object) -> TaskSpec:
-    if value is None:
-        return task
-    light = _choice("lighting", value, LIGHTING)
-
-    def edit(spec: mujoco.MjSpec) -> None:
-        headlight = spec.visual.headlight
-        headlight.ambient = list(np.clip(np.asarray(headlight.ambient) * light.intensity, 0, 1))
-        headlight.diffuse = list(np.clip(np.asarray(headlight.diffuse) * light.intensity, 0, 1))
-        sun = spec.light("sun")
-        sun.diffuse = list(np.clip(np.asarray(sun.diffuse) * light.intensity, 0, 1))
-        if light.direction is not None:
-            sun.dir = list(_unit(light.direction))
-
-    return with_scene_edit(task, edit)
+def relight(spec: mujoco.MjSpec, light: Lighting) -> None:
+    headlight = spec.visual.headlight
+    headlight.ambient = list(np.clip(np.asarray(headlight.ambient) * light.intensity, 0, 1))
+    headlight.diffuse = list(np.clip(np.asarray(headlight.diffuse) * light.intensity, 0, 1))
+    sun = spec.light("sun")
+    sun.diffuse = list(np.clip(np.asarray(sun.diffuse) * light.intensity, 0, 1))
+    if light.direction is not None:
+        sun.dir = list(_unit(light.direction))
 
 
-def table_color(task: TaskSpec, value: object) -> TaskSpec:
-    if value is None:
-        return task
-    rgb = _choice("table_color", value, TABLE_COLORS)
-
-    def edit(spec: mujoco.MjSpec) -> None:
-        table = spec.geom("table")
-        table.rgba = [*rgb, 1.0]
-        if table.material:  # a texture applied first keeps its pattern in the new colour
-            spec.material(table.material).rgba = [*rgb, 1.0]
-
-    return with_scene_edit(task, edit)
+def paint_table(spec: mujoco.MjSpec, rgb: tuple[float, float, float]) -> None:
+    table = spec.geom("table")
+    table.rgba = [*rgb, 1.0]
+    if table.material:  # a texture applied first keeps its pattern in the new colour
+        spec.material(table.material).rgba = [*rgb, 1.0]
 
 
-def table_texture(task: TaskSpec, value: object) -> TaskSpec:
-    if value is None:
-        return task
-    kind = _choice("table_texture", value, TABLE_TEXTURES)
-
-    def edit(spec: mujoco.MjSpec) -> None:
-        table = spec.geom("table")
-        pattern = {"builtin": mujoco.mjtBuiltin.mjBUILTIN_CHECKER}
-        if kind == "speckle":
-            pattern = {"builtin": mujoco.mjtBuiltin.mjBUILTIN_FLAT, "mark": mujoco.mjtMark.mjMARK_RANDOM}
-            pattern.update(random=0.2, markrgb=[TEXTURE_SHADE] * 3)
-        spec.add_texture(
-            name="table_texture",
-            type=mujoco.mjtTexture.mjTEXTURE_2D,
-            rgb1=[1.0, 1.0, 1.0],
-            rgb2=[TEXTURE_SHADE] * 3,
-            width=64,
-            height=64,
-            **pattern,
-        )
-        repeat = 1 / (2 * TABLE_CHECKER_M)
-        material = spec.add_material(name="table_texture", texrepeat=[repeat, repeat], texuniform=True, rgba=table.rgba)
-        material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "table_texture"
-        table.material = "table_texture"
-        table.rgba = [0.5, 0.5, 0.5, 1.0]  # MuJoCo's default: the material's colour shows
-
-    return with_scene_edit(task, edit)
+def texture_table(spec: mujoco.MjSpec, kind: str) -> None:
+    table = spec.geom("table")
+    pattern = {"builtin": mujoco.mjtBuiltin.mjBUILTIN_CHECKER}
+    if kind == "speckle":
+        pattern = {"builtin": mujoco.mjtBuiltin.mjBUILTIN_FLAT, "mark": mujoco.mjtMark.mjMARK_RANDOM}
+        pattern.update(random=0.2, markrgb=[TEXTURE_SHADE] * 3)
+    spec.add_texture(
+        name="table_texture",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        rgb1=[1.0, 1.0, 1.0],
+        rgb2=[TEXTURE_SHADE] * 3,
+        width=64,
+        height=64,
+        **pattern,
+    )
+    repeat = 1 / (2 * TABLE_CHECKER_M)
+    material = spec.add_material(name="table_texture", texrepeat=[repeat, repeat], texuniform=True, rgba=table.rgba)
+    material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "table_texture"
+    table.material = "table_texture"
+    table.rgba = [0.5, 0.5, 0.5, 1.0]  # MuJoCo's default: the material's colour shows
 
 
-def background(task: TaskSpec, value: object) -> TaskSpec:
+def add_backdrop(spec: mujoco.MjSpec, rgb: tuple[float, float, float]) -> None:
     """Coloured walls and ceiling around the scene instead of the plain scene's black background.
 
     A backdrop, not a skybox: the renderers switch skyboxes off for speed. Visual-only, outside every reach.
     """
-    if value is None:
-        return task
-    rgb = _choice("background", value, BACKGROUND_COLORS)
+    d, h, t = BACKDROP_DISTANCE_M, BACKDROP_HEIGHT_M, BACKDROP_THICKNESS_M
+    walls = {
+        "x+": ((d, 0, h / 2), (t, d, h / 2)),
+        "x-": ((-d, 0, h / 2), (t, d, h / 2)),
+        "y+": ((0, d, h / 2), (d, t, h / 2)),
+        "y-": ((0, -d, h / 2), (d, t, h / 2)),
+        "top": ((0, 0, h), (d, d, t)),
+    }
+    for side, (pos, half_size) in walls.items():
+        spec.worldbody.add_geom(
+            name=f"background_{side}",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            pos=list(pos),
+            size=list(half_size),
+            rgba=[*rgb, 1.0],
+            contype=0,
+            conaffinity=0,
+        )
 
-    def edit(spec: mujoco.MjSpec) -> None:
-        d, h, t = BACKDROP_DISTANCE_M, BACKDROP_HEIGHT_M, BACKDROP_THICKNESS_M
-        walls = {
-            "x+": ((d, 0, h / 2), (t, d, h / 2)),
-            "x-": ((-d, 0, h / 2), (t, d, h / 2)),
-            "y+": ((0, d, h / 2), (d, t, h / 2)),
-            "y-": ((0, -d, h / 2), (d, t, h / 2)),
-            "top": ((0, 0, h), (d, d, t)),
-        }
-        for side, (pos, half_size) in walls.items():
-            spec.worldbody.add_geom(
-                name=f"background_{side}",
-                type=mujoco.mjtGeom.mjGEOM_BOX,
-                pos=list(pos),
-                size=list(half_size),
-                rgba=[*rgb, 1.0],
-                contype=0,
-                conaffinity=0,
-            )
 
-    return with_scene_edit(task, edit)
+lighting = scene_shift("lighting", LIGHTING, relight)
+table_color = scene_shift("table_color", TABLE_COLORS, paint_table)
+table_texture = scene_shift("table_texture", TABLE_TEXTURES, texture_table)
+background = scene_shift("background", BACKGROUND_COLORS, add_backdrop)
 
 
 def jittered_camera(spec: mujoco.MjSpec, camera: str, offset_m: float, angle_deg: float) -> None:
@@ -224,15 +215,11 @@ SHIFT_VALUES = {
 
 
 # --- reach shifts --------------------------------------------------------------------------------------------
-def goal_color(task: TaskSpec, value: object) -> TaskSpec:
-    if value is None:
-        return task
-    rgba = _choice("goal_color", value, GOAL_COLORS)
+def paint_goal(spec: mujoco.MjSpec, rgba: tuple[float, float, float, float]) -> None:
+    spec.geom("goal").rgba = list(rgba)
 
-    def edit(spec: mujoco.MjSpec) -> None:
-        spec.geom("goal").rgba = list(rgba)
 
-    return with_scene_edit(task, edit)
+goal_color = scene_shift("goal_color", GOAL_COLORS, paint_goal)
 
 
 def reach_distractor(center: tuple[float, ...], half_range: tuple[float, ...]) -> TaskOption:
