@@ -185,13 +185,14 @@ def test_the_probe_takes_every_ttt_option_of_the_method():
     assert (ttt.rounds, ttt.steps, ttt.trainable, ttt.anchor) == (20, 64, "norms", "features")
 
 
-@pytest.mark.parametrize("name", ["batch_size", "lr", "trainable", "anchor_weight"])
-def test_the_probe_takes_its_ttt_settings_from_probe_yaml_and_has_no_defaults_of_its_own(name):
-    """Unlike method.ttt's variants (defaults for old runs), every probe ttt key must be given."""
+@pytest.mark.parametrize("name", ["rounds", "steps", "batch_size", "mask_ratio", "optimizer", "lr"])
+def test_the_probe_takes_its_ttt_round_from_probe_yaml_and_has_no_defaults_of_its_own(name):
+    """The round's keys must be given (conf/probe.yaml); only the variants default, to the paper's TTT."""
     with pytest.raises(ConfigError, match=rf"^ttt.{name} is missing: expected "):
         probe_ttt(f"~ttt.{name}")
     settings = probe_ttt("ttt.steps=3", "ttt.anchor=weights").settings(every_k=1)
     assert (settings.every_k, settings.steps, settings.anchor, settings.batch_size) == (1, 3, "weights", 64)
+    assert (probe_ttt("~ttt.anchor").anchor, probe_ttt("~ttt.trainable").trainable) == ("none", "all")
 
 
 def test_probe_ttt_block_states_the_steps_of_a_cpu_long_run():

@@ -29,7 +29,7 @@ from ttt_mc.models.checkpoints import CheckpointError, check_checkpoint
 from ttt_mc.models.encoder_config import EncoderConfig
 from ttt_mc.models.mae import SIZES
 from ttt_mc.models.policy import IMAGE_FEATURES
-from ttt_mc.ttt.settings import VARIANT_DEFAULTS, TTTRoundConfig, TTTSettings
+from ttt_mc.ttt.settings import TTTRoundConfig, TTTSettings
 from ttt_mc.typed_config import (
     MAX_COUNT,
     count,
@@ -47,9 +47,8 @@ LOGGERS = ("csv", "tensorboard", "wandb", "none")  # TorchRL loggers under <run>
 
 
 @dataclass(kw_only=True)
-class TTTConfig(TTTRoundConfig, variant_defaults=VARIANT_DEFAULTS):
-    """``method.ttt``: whether the encoder adapts, and the :class:`TTTSettings` it adapts with (their rules). The
-    variants' defaults, the paper's TTT, fill in for runs saved before the variants existed."""
+class TTTConfig(TTTRoundConfig):
+    """``method.ttt``: whether the encoder adapts, and the :class:`TTTSettings` it adapts with (their rules)."""
 
     enabled: bool
     every_k: int = rule_of(TTTSettings, "every_k")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -61,28 +60,18 @@ class TTTSettings:
 @dataclass(kw_only=True)
 class TTTRoundConfig:
     """The fields a command's TTT config (``method.ttt``, the probe's ``ttt``) shares with :class:`TTTSettings`,
-    with their rules: what a round trains on and with, then the TTT variant.
-
-    Every field is required; a subclass declared ``class X(TTTRoundConfig, variant_defaults=VARIANT_DEFAULTS)``
-    gives the variant fields those defaults instead (their rules kept).
-    """
+    with their rules: what a round trains on and with, then the TTT variant, whose defaults (the paper's TTT) fill
+    in for runs saved before the variants existed."""
 
     batch_size: int = rule_of(TTTSettings, "batch_size")
     mask_ratio: float = rule_of(TTTSettings, "mask_ratio")
     optimizer: str = rule_of(TTTSettings, "optimizer")
     lr: float = rule_of(TTTSettings, "lr")
-    loss_on_visible: bool = rule_of(TTTSettings, "loss_on_visible")
-    trainable: str = rule_of(TTTSettings, "trainable")
-    last_blocks: int = rule_of(TTTSettings, "last_blocks")
-    anchor: str = rule_of(TTTSettings, "anchor")
-    anchor_weight: float = rule_of(TTTSettings, "anchor_weight")
-
-    def __init_subclass__(cls, variant_defaults: Mapping[str, object] | None = None, **kwargs: Any) -> None:
-        """Runs before ``@dataclass`` reads the subclass: the fields declared here again, with these defaults."""
-        super().__init_subclass__(**kwargs)
-        for name, default in (variant_defaults or {}).items():
-            cls.__annotations__[name] = TTTRoundConfig.__annotations__[name]
-            setattr(cls, name, rule_of(TTTSettings, name, default=default))
+    loss_on_visible: bool = rule_of(TTTSettings, "loss_on_visible", default=VARIANT_DEFAULTS["loss_on_visible"])
+    trainable: str = rule_of(TTTSettings, "trainable", default=VARIANT_DEFAULTS["trainable"])
+    last_blocks: int = rule_of(TTTSettings, "last_blocks", default=VARIANT_DEFAULTS["last_blocks"])
+    anchor: str = rule_of(TTTSettings, "anchor", default=VARIANT_DEFAULTS["anchor"])
+    anchor_weight: float = rule_of(TTTSettings, "anchor_weight", default=VARIANT_DEFAULTS["anchor_weight"])
 
     def settings(self, **resolved: Any) -> TTTSettings:
         """The :class:`TTTSettings` of this config's fields of the same names, ``resolved`` replacing or adding
