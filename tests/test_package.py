@@ -67,7 +67,9 @@ def test_every_command_is_a_script_and_a_hydra_app_of_one_version():
         module, _, function = target.partition(":")
         source = Path(importlib.import_module(module).__file__).read_text()
         assert callable(getattr(importlib.import_module(module), function)), target
-        assert "@hydra.main(" in source and "version_base=HYDRA_VERSION_BASE" in source, module
+        own_app = "@hydra.main(" in source and "version_base=HYDRA_VERSION_BASE" in source
+        assert own_app or "hydra_command(" in source, module  # ttt_mc._cli.hydra_command's app: checked below
     for path in Path(importlib.import_module("ttt_mc").__file__).parent.rglob("*.py"):  # compose() calls too
         text = path.read_text()
         assert text.count("version_base=") == text.count("version_base=HYDRA_VERSION_BASE"), path
+        assert text.count("hydra.main(") <= text.count("version_base=HYDRA_VERSION_BASE"), path

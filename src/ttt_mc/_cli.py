@@ -3,17 +3,20 @@
 Each command (``ttt-mc``, ``ttt-mc-evaluate``, ``ttt-mc-report``, ...) is a Hydra app on its ``conf/`` file.
 Before the app runs, :func:`run_command` composes the same command line with Hydra's compose API, so that an
 unknown name or a value of the wrong type is reported as one ``error:`` line on stderr with exit status 2
-(``HYDRA_FULL_ERROR=1`` shows the traceback) before Hydra writes anything.
+(``HYDRA_FULL_ERROR=1`` shows the traceback) before Hydra writes anything. :func:`hydra_command` builds such a
+command from its config name, its settings dataclass and the function that does its work.
 """
 
 from __future__ import annotations
 
+import functools
 import sys
 import typing
 from collections.abc import Callable, Sequence
 from contextlib import nullcontext
 from typing import TypeVar
 
+import hydra
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from hydra.errors import HydraException, MissingConfigException
@@ -143,3 +146,32 @@ def run_command(
             exit_on(error)
     sys.argv = [sys.argv[0], *arguments]
     app()
+
+
+def hydra_command(
+    config_name: str,
+    schema: type[T],
+    work: Callable[[T], object],
+    user_errors: tuple[type[Exception], ...] = USER_ERRORS,
+    rewrite: Callable[[list[str]], list[str]] | None = None,
+) -> Callable[[Sequence[str] | None], None]:
+    """The entry point ``main(argv=None)`` of the Hydra app on ``conf/<config_name>.yaml`` that runs ``work`` on
+    the settings typed as ``schema``; ``user_errors`` are one ``error:`` line, ``rewrite`` is :func:`run_command`'s.
+
+    The app wraps ``work``, and Hydra names the job after the module of the function it unwraps to (its
+    ``__wrapped__``): each command's job, output folder and ``--help`` keep their module's name.
+    """
+
+    @hydra.main(config_path=str(config_dir()), config_name=config_name, version_base=HYDRA_VERSION_BASE)
+    @functools.wraps(work)
+    def app(cfg: DictConfig) -> None:
+        try:
+            work(typed(cfg, schema))
+        except user_errors as error:
+            exit_on(error)
+
+    def main(argv: Sequence[str] | None = None) -> None:
+        """The command line (``argv``: default ``sys.argv[1:]``)."""
+        run_command(app, lambda arguments: typed_settings(config_name, arguments, schema), argv, rewrite)
+
+    return main

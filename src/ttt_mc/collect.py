@@ -3,14 +3,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
-import hydra
-from omegaconf import DictConfig
-
-from ttt_mc._cli import run_command, run_typed, typed_settings
-from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
+from ttt_mc._cli import hydra_command
 from ttt_mc.experiments.collect import collect
 
 
@@ -26,14 +21,7 @@ def collect_sweep(settings: CollectSettings) -> None:
     print(collect(settings.sweep, settings.out))
 
 
-@hydra.main(config_path=str(config_dir()), config_name="collect", version_base=HYDRA_VERSION_BASE)
-def collect_app(cfg: DictConfig) -> None:
-    run_typed(collect_sweep, cfg, CollectSettings)
-
-
-def main(argv: Sequence[str] | None = None) -> None:
-    """The command line (``argv``: default ``sys.argv[1:]``)."""
-    run_command(collect_app, lambda arguments: typed_settings("collect", arguments, CollectSettings), argv)
+main = hydra_command("collect", CollectSettings, collect_sweep)
 
 
 if __name__ == "__main__":

@@ -3,14 +3,9 @@ of a sweep (:mod:`ttt_mc.experiments.report`), a Hydra app on ``conf/report.yaml
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
-import hydra
-from omegaconf import DictConfig
-
-from ttt_mc._cli import run_command, run_typed, typed_settings
-from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
+from ttt_mc._cli import hydra_command
 from ttt_mc.errors import ConfigError
 from ttt_mc.experiments.report import write_report
 
@@ -33,14 +28,7 @@ def report(settings: ReportSettings) -> None:
     print(write_report(settings.sweep, settings.out, settings.reps, settings.seed))
 
 
-@hydra.main(config_path=str(config_dir()), config_name="report", version_base=HYDRA_VERSION_BASE)
-def report_app(cfg: DictConfig) -> None:
-    run_typed(report, cfg, ReportSettings)
-
-
-def main(argv: Sequence[str] | None = None) -> None:
-    """The command line (``argv``: default ``sys.argv[1:]``)."""
-    run_command(report_app, lambda arguments: typed_settings("report", arguments, ReportSettings), argv)
+main = hydra_command("report", ReportSettings, report)
 
 
 if __name__ == "__main__":
