@@ -19,6 +19,12 @@ from ttt_mc.errors import ConfigError
 COMMANDS = {
     "ttt_mc.collect": "collect",
     "ttt_mc.report": "report",
+    "ttt_mc.evaluate": "evaluate",
+    "ttt_mc.shift_suite": "shift_suite",
+    "ttt_mc.envs.gallery": "gallery",
+    "ttt_mc.pretrain.visualize": "visualize",
+    "ttt_mc.probe.figure": "figure",
+    "ttt_mc.training.shift": "shift",
 }
 
 

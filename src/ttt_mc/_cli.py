@@ -112,19 +112,6 @@ def typed_settings(config_name: str, overrides: Sequence[str], schema: type[T]) 
     return typed(compose_config(config_name, overrides), schema)
 
 
-def run_typed(
-    work: Callable[[T], object],
-    cfg: DictConfig,
-    schema: type[T],
-    user_errors: tuple[type[Exception], ...] = USER_ERRORS,
-) -> None:
-    """The body of a command's Hydra app: ``work`` on the typed settings; ``user_errors`` are one ``error:`` line."""
-    try:
-        work(typed(cfg, schema))
-    except user_errors as error:
-        exit_on(error)
-
-
 def run_command(
     app: Callable[[], None],
     check: Callable[[list[str]], object],

@@ -14,11 +14,7 @@ import os
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
-import hydra
-from omegaconf import DictConfig
-
-from ttt_mc._cli import run_command, run_typed, typed_settings
-from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
+from ttt_mc._cli import hydra_command
 
 if TYPE_CHECKING:
     from ttt_mc.evaluation.settings import EvaluateSettings
@@ -40,24 +36,13 @@ def evaluate_and_print(settings: EvaluateSettings) -> None:
     print(f"written: {', '.join(summary['files'])}")
 
 
-@hydra.main(config_path=str(config_dir()), config_name="evaluate", version_base=HYDRA_VERSION_BASE)
-def evaluate_app(cfg: DictConfig) -> None:
-    from ttt_mc.evaluation.settings import EvaluateSettings
-
-    run_typed(evaluate_and_print, cfg, EvaluateSettings, USER_ERRORS)
-
-
 def main(argv: Sequence[str] | None = None) -> None:
-    """The command line (``argv``: default ``sys.argv[1:]``); MuJoCo renders headless (EGL) unless told."""
+    """The command line (``argv``: default ``sys.argv[1:]``); MuJoCo renders headless (EGL) unless told. The
+    command is built here, not on import: its settings' module imports MuJoCo, which must see ``MUJOCO_GL``."""
     os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is first imported
     from ttt_mc.evaluation.settings import EvaluateSettings, evaluation_overrides
 
-    run_command(
-        evaluate_app,
-        lambda overrides: typed_settings("evaluate", overrides, EvaluateSettings),
-        argv,
-        rewrite=evaluation_overrides,
-    )
+    hydra_command("evaluate", EvaluateSettings, evaluate_and_print, USER_ERRORS, evaluation_overrides)(argv)
 
 
 if __name__ == "__main__":

@@ -6,43 +6,32 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
-import hydra
-from omegaconf import DictConfig
+from ttt_mc._cli import hydra_command
 
-from ttt_mc._cli import run_command
-from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
-from ttt_mc.errors import exit_on
+if TYPE_CHECKING:
+    from ttt_mc.experiments.shift_suite import ShiftSuiteSettings
 
 # the scene's own checks (an unknown shift value) raise ValueError: input the user can fix, as a missing file
 USER_ERRORS = (ValueError, FileNotFoundError)
 
 
-@hydra.main(config_path=str(config_dir()), config_name="shift_suite", version_base=HYDRA_VERSION_BASE)
-def shift_suite_app(cfg: DictConfig) -> None:
-    from ttt_mc.experiments.shift_suite import run_suite, suite_settings
+def run_and_print(settings: ShiftSuiteSettings) -> None:
+    from ttt_mc.experiments.shift_suite import run_suite
 
-    try:
-        suite, evaluation = suite_settings(cfg)
-        done, skipped = run_suite(suite.sweep, suite.shifts, suite.modes, evaluation)
-    except USER_ERRORS as error:
-        exit_on(error)
-    print(f"shift suite of {suite.sweep}: {done} evaluations run, {skipped} already there")
+    done, skipped = run_suite(settings.sweep, settings.shifts, settings.modes, settings.evaluation())
+    print(f"shift suite of {settings.sweep}: {done} evaluations run, {skipped} already there")
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    """The command line (``argv``: default ``sys.argv[1:]``); MuJoCo renders headless (EGL) unless told."""
+    """The command line (``argv``: default ``sys.argv[1:]``); MuJoCo renders headless (EGL) unless told. The
+    command is built here, not on import: its settings' module imports MuJoCo, which must see ``MUJOCO_GL``."""
     os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is first imported
-    from ttt_mc._cli import compose_config
     from ttt_mc.evaluation.settings import evaluation_overrides
-    from ttt_mc.experiments.shift_suite import suite_settings
+    from ttt_mc.experiments.shift_suite import ShiftSuiteSettings
 
-    run_command(
-        shift_suite_app,
-        lambda overrides: suite_settings(compose_config("shift_suite", overrides)),
-        argv,
-        rewrite=evaluation_overrides,
-    )
+    hydra_command("shift_suite", ShiftSuiteSettings, run_and_print, USER_ERRORS, evaluation_overrides)(argv)
 
 
 if __name__ == "__main__":

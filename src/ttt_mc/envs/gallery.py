@@ -10,18 +10,14 @@ on FrankaReach (scene shifts and reach options) and their sheet ``shifts.png``. 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import hydra
 import mujoco
 import numpy as np
-from omegaconf import DictConfig
 from PIL import Image, ImageDraw
 
-from ttt_mc._cli import run_command, run_typed, typed_settings
-from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
+from ttt_mc._cli import hydra_command
 from ttt_mc.envs import TASK_NAMES, make_env
 from ttt_mc.envs.render import FrameRenderer
 from ttt_mc.envs.shifts import one_at_a_time, task_shifts
@@ -154,14 +150,7 @@ def gallery(settings: GallerySettings) -> None:
     print(f"wrote {len(paths)} images to {out} ({total / 1e6:.2f} MB)")
 
 
-@hydra.main(config_path=str(config_dir()), config_name="gallery", version_base=HYDRA_VERSION_BASE)
-def gallery_app(cfg: DictConfig) -> None:
-    run_typed(gallery, cfg, GallerySettings)
-
-
-def main(argv: Sequence[str] | None = None) -> None:
-    """The command line (``argv``: default ``sys.argv[1:]``)."""
-    run_command(gallery_app, lambda arguments: typed_settings("gallery", arguments, GallerySettings), argv)
+main = hydra_command("gallery", GallerySettings, gallery)
 
 
 if __name__ == "__main__":

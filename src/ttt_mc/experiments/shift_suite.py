@@ -16,9 +16,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from omegaconf import DictConfig, OmegaConf
-
-from ttt_mc._cli import typed
 from ttt_mc.assembly.run_dir import RunDir
 from ttt_mc.evaluation.evaluate import evaluate, summary_path
 from ttt_mc.evaluation.settings import ADAPT_MODES, EvaluateSettings, EvaluationError, TaskSelection
@@ -28,8 +25,10 @@ BREADTHS = ("all", "first")
 
 
 @dataclass
-class ShiftSuiteSettings:
-    """``conf/shift_suite.yaml``'s own settings: which sweep, how many values of each shift, which adapt modes."""
+class ShiftSuiteSettings(EvaluateSettings):
+    """``conf/shift_suite.yaml``: the settings of every evaluation (``conf/evaluate.yaml``'s: the suite sets
+    ``run``, ``adapt.mode`` and ``task.env``) and the suite's own: which sweep, how many values of each shift,
+    which adapt modes."""
 
     sweep: str
     shifts: str
@@ -41,14 +40,13 @@ class ShiftSuiteSettings:
         unknown = [mode for mode in self.modes if mode not in ADAPT_MODES]
         if unknown or not self.modes:
             raise EvaluationError(f"modes={self.modes}: expected a non-empty list of {ADAPT_MODES}")
+        super().__post_init__()
 
-
-def suite_settings(cfg: DictConfig) -> tuple[ShiftSuiteSettings, EvaluateSettings]:
-    """The suite's own settings and those of every evaluation (the rest of ``conf/shift_suite.yaml``)."""
-    own = [field.name for field in dataclasses.fields(ShiftSuiteSettings)]
-    suite = typed(OmegaConf.masked_copy(cfg, own), ShiftSuiteSettings)
-    evaluation = typed(OmegaConf.masked_copy(cfg, [key for key in cfg if key not in own]), EvaluateSettings)
-    return suite, evaluation
+    def evaluation(self) -> EvaluateSettings:
+        """The settings of every evaluation, without the suite's own."""
+        return EvaluateSettings(
+            **{spec.name: getattr(self, spec.name) for spec in dataclasses.fields(EvaluateSettings)}
+        )
 
 
 @dataclass(frozen=True)

@@ -3,14 +3,9 @@ reconstructions of natural photographs as a PNG grid, a Hydra app on ``conf/visu
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
-import hydra
-from omegaconf import DictConfig
-
-from ttt_mc._cli import run_command, run_typed, typed_settings
-from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
+from ttt_mc._cli import hydra_command
 from ttt_mc.errors import ConfigError
 from ttt_mc.models import build_mae
 from ttt_mc.pretrain.data import center_crops, heldout_crops, load_image_pool
@@ -53,14 +48,7 @@ def visualize(settings: VisualizeSettings) -> None:
     print(f"wrote {path}")
 
 
-@hydra.main(config_path=str(config_dir()), config_name="visualize", version_base=HYDRA_VERSION_BASE)
-def visualize_app(cfg: DictConfig) -> None:
-    run_typed(visualize, cfg, VisualizeSettings)
-
-
-def main(argv: Sequence[str] | None = None) -> None:
-    """The command line (``argv``: default ``sys.argv[1:]``)."""
-    run_command(visualize_app, lambda arguments: typed_settings("visualize", arguments, VisualizeSettings), argv)
+main = hydra_command("visualize", VisualizeSettings, visualize)
 
 
 if __name__ == "__main__":

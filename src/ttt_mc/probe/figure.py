@@ -7,16 +7,11 @@ group per row in the order read, so that runs of the study can be compared at a 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import hydra
-from omegaconf import DictConfig
-
-from ttt_mc._cli import run_command, run_typed, typed_settings
+from ttt_mc._cli import hydra_command
 from ttt_mc._io import atomic_write_bytes
-from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
 from ttt_mc.errors import ConfigError
 
 SCORES = ("in view: R^2", "goal u: R^2", "goal v: R^2")
@@ -103,14 +98,7 @@ def figure(settings: FigureSettings) -> None:
     print(f"written: {draw(settings)}")
 
 
-@hydra.main(config_path=str(config_dir()), config_name="probe_figure", version_base=HYDRA_VERSION_BASE)
-def figure_app(cfg: DictConfig) -> None:
-    run_typed(figure, cfg, FigureSettings)
-
-
-def main(argv: Sequence[str] | None = None) -> None:
-    """The command line (``argv``: default ``sys.argv[1:]``)."""
-    run_command(figure_app, lambda arguments: typed_settings("probe_figure", arguments, FigureSettings), argv)
+main = hydra_command("probe_figure", FigureSettings, figure)
 
 
 if __name__ == "__main__":

@@ -11,18 +11,14 @@ A Hydra app on ``conf/shift.yaml``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import hydra
 import torch
-from omegaconf import DictConfig
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
-from ttt_mc._cli import run_command, run_typed, typed_settings
-from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
+from ttt_mc._cli import hydra_command
 from ttt_mc.assembly.builders import random_action_frames
 from ttt_mc.envs import make_env
 from ttt_mc.envs.task_config import TaskConfig
@@ -101,14 +97,7 @@ def shift(settings: ShiftSettings) -> None:
         print(f"{name}={value:.4f}")
 
 
-@hydra.main(config_path=str(config_dir()), config_name="shift", version_base=HYDRA_VERSION_BASE)
-def shift_app(cfg: DictConfig) -> None:
-    run_typed(shift, cfg, ShiftSettings)
-
-
-def main(argv: Sequence[str] | None = None) -> None:
-    """The command line (``argv``: default ``sys.argv[1:]``)."""
-    run_command(shift_app, lambda arguments: typed_settings("shift", arguments, ShiftSettings), argv)
+main = hydra_command("shift", ShiftSettings, shift)
 
 
 if __name__ == "__main__":
