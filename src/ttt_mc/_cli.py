@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import functools
 import sys
-import typing
 from collections.abc import Callable, Sequence
 from contextlib import nullcontext
 from typing import TypeVar
@@ -20,11 +19,12 @@ import hydra
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from hydra.errors import HydraException, MissingConfigException
-from omegaconf import DictConfig, OmegaConf
-from omegaconf.errors import ConfigKeyError, MissingMandatoryValue, OmegaConfBaseException, ValidationError
+from omegaconf import DictConfig
+from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
 
 from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
 from ttt_mc.errors import ConfigError, UserError, exit_on
+from ttt_mc.typed_config import typed_config
 
 T = TypeVar("T")
 
@@ -40,28 +40,8 @@ def one_line(error: BaseException) -> str:
 USER_ERRORS = (UserError, FileNotFoundError)  # what a command reports as one line: input the user can fix
 
 
-TYPE_WORDS = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
-
-
-def _expected_type(schema: object, key: object) -> str:
-    """The type of ``schema``'s field ``key`` in words (``an integer or null``)."""
-    try:
-        hint = typing.get_type_hints(schema)[key]
-    except (TypeError, KeyError, NameError):
-        return "a value of the setting's type"
-    args = [arg for arg in typing.get_args(hint) if arg is not type(None)]
-    optional = len(args) == 1 and len(typing.get_args(hint)) == 2
-    inner = args[0] if optional else hint
-    word = TYPE_WORDS.get(inner, getattr(inner, "__name__", str(inner)))
-    return f"{word} or null" if optional else word
-
-
-def _omegaconf_error(cause: OmegaConfBaseException) -> ConfigError | None:
-    """OmegaConf's error for a value of the wrong type or an unknown key, as one line; None for others."""
-    if isinstance(cause, ValidationError) and cause.full_key:
-        return ConfigError(f"{cause.full_key}={cause.value!r}: expected {_expected_type(cause.object_type, cause.key)}")
-    if isinstance(cause, MissingMandatoryValue):
-        return ConfigError(f"{cause.full_key} is missing: expected {cause.full_key}=VALUE")
+def _unknown_key_error(cause: OmegaConfBaseException) -> ConfigError | None:
+    """OmegaConf's error for an override of a key the config does not have, as one line; None for others."""
     if isinstance(cause, (ConfigKeyError, AttributeError)):
         parent = cause.parent_node
         known = [key for key in parent if key != "hydra"] if isinstance(parent, DictConfig) else []
@@ -75,7 +55,7 @@ def _composition_error(error: HydraException) -> ConfigError:
         group, _, name = error.missing_cfg_file.rpartition("/")
         return ConfigError(f"{group}={name}: unknown {group}; expected one of {', '.join(error.options)}")
     cause = error.__cause__
-    converted = _omegaconf_error(cause) if isinstance(cause, OmegaConfBaseException) else None
+    converted = _unknown_key_error(cause) if isinstance(cause, OmegaConfBaseException) else None
     return converted or ConfigError(one_line(error))
 
 
@@ -98,18 +78,10 @@ def compose_config(config_name: str, overrides: Sequence[str]) -> DictConfig:
         raise _composition_error(error) from None
 
 
-def typed(cfg: DictConfig, schema: type[T]) -> T:
-    """The dataclass ``schema`` (its fields' types) filled from ``cfg`` (its values: the defaults live in
-    ``conf/``); a value of the wrong type, a missing or an unknown one is a :class:`ConfigError`."""
-    try:
-        return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), cfg))
-    except OmegaConfBaseException as error:
-        raise (_omegaconf_error(error) or ConfigError(one_line(error))) from None
-
-
 def typed_settings(config_name: str, overrides: Sequence[str], schema: type[T]) -> T:
-    """:func:`typed` of :func:`compose_config`: the command line's settings, or a :class:`ConfigError`."""
-    return typed(compose_config(config_name, overrides), schema)
+    """The command line's settings: :func:`~ttt_mc.typed_config.typed_config` of :func:`compose_config`, or a
+    :class:`ConfigError`."""
+    return typed_config(schema, compose_config(config_name, overrides))
 
 
 def run_command(
@@ -153,7 +125,7 @@ def hydra_command(
     @functools.wraps(work)
     def app(cfg: DictConfig) -> None:
         try:
-            work(typed(cfg, schema))
+            work(typed_config(schema, cfg))
         except user_errors as error:
             exit_on(error)
 

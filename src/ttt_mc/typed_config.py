@@ -1,10 +1,10 @@
 """Typed configs: a command's Hydra config read into its dataclasses, or one error line naming the bad value.
 
-Each config file (``conf/config.yaml``, ``conf/pretrain.yaml``, ``conf/probe.yaml``) is described once by
-dataclasses that OmegaConf reads as structured configs: OmegaConf checks the types, refuses unknown keys and
-reports missing values. What a type cannot say (a range, a list of names) is the field's :class:`Rule`, given
-with :func:`setting`. :func:`typed_config` turns every failure into one :class:`~ttt_mc.errors.ConfigError`
-line, ``key=value: expected ...``.
+Each command's config file (``conf/config.yaml``, ``conf/evaluate.yaml``, ``conf/collect.yaml``, ...) is
+described once by dataclasses that OmegaConf reads as structured configs: OmegaConf checks the types, refuses
+unknown keys and reports missing values. What a type cannot say (a range, a list of names) is the field's
+:class:`Rule`, given with :func:`setting`. :func:`typed_config`, the one reader of every command's settings,
+turns every failure into one :class:`~ttt_mc.errors.ConfigError` line, ``key=value: expected ...``.
 """
 
 from __future__ import annotations
@@ -91,7 +91,7 @@ def typed_config(schema: type[Schema], cfg: DictConfig | Mapping) -> Schema:
         raise _bad_value(schema, given, error.full_key or _list_for_mapping(schema, given, "")) from None
     for key in sorted(OmegaConf.missing_keys(merged)):
         key, spec, annotation = _field(schema, key)
-        raise ConfigError(f"{key} is missing: expected {_expected(spec, annotation)}")
+        raise ConfigError(f"{key} is missing: expected {key}=VALUE, {_expected(spec, annotation)}")
     changed = _changed_leaf(given, OmegaConf.to_container(merged), "")
     if changed is not None:
         raise _bad_value(schema, given, changed)
