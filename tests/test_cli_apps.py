@@ -25,6 +25,8 @@ COMMANDS = {
     "ttt_mc.pretrain.visualize": "visualize",
     "ttt_mc.probe.figure": "figure",
     "ttt_mc.training.shift": "shift",
+    "ttt_mc.probe.__main__": "__main__",
+    "ttt_mc.pretrain.__main__": "__main__",
 }
 
 
@@ -81,3 +83,14 @@ def test_cfg_job_prints_the_composed_config_without_running_the_work(capsys):
     main = hydra_command("collect", EchoSettings, lambda settings: pytest.fail("the work ran"))
     main(["--cfg", "job", "sweep=somewhere"])
     assert OmegaConf.create(capsys.readouterr().out) == {"sweep": "somewhere", "out": None}
+
+
+def test_pretraining_refuses_a_bad_value_before_hydra_makes_its_output_folder(tmp_path, monkeypatch, capsys):
+    from ttt_mc.pretrain.__main__ import main
+
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as stopped:
+        main(["heldout_crops=-1"])
+    assert stopped.value.code == 2
+    assert capsys.readouterr().err == "error: heldout_crops=-1: expected an integer >= 0 (at most 1e9)\n"
+    assert list(tmp_path.iterdir()) == []

@@ -5,18 +5,17 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-import hydra
 import torch
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import OmegaConf
 
-from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
-from ttt_mc.errors import ConfigError, UserError, exit_on
+from ttt_mc._cli import hydra_command
+from ttt_mc.errors import ConfigError
 from ttt_mc.models import build_mae_with_info, save_mae_checkpoint
 from ttt_mc.models.encoder_config import EncoderConfig
 from ttt_mc.pretrain.data import heldout_crops, load_image_pool
 from ttt_mc.pretrain.train import PretrainSettings, pretrain
-from ttt_mc.typed_config import count, one_of, typed_config
+from ttt_mc.typed_config import count, one_of
 
 EXPORT_DTYPES = {"float32": torch.float32, "float16": torch.float16, "bfloat16": torch.bfloat16}
 
@@ -94,14 +93,12 @@ def run(cfg: PretrainConfig, out_dir: Path) -> None:
         print(f"exported: {path} ({path.stat().st_size / 2**20:.1f} MiB)")
 
 
-@hydra.main(config_path=str(config_dir()), config_name="pretrain", version_base=HYDRA_VERSION_BASE)
-def main(cfg: DictConfig) -> None:
-    try:
-        config = typed_config(PretrainConfig, cfg)
-        out_dir = Path(config.out_dir) if config.out_dir is not None else Path(HydraConfig.get().runtime.output_dir)
-        run(config, out_dir)
-    except UserError as error:
-        exit_on(error)
+def run_in_output_folder(cfg: PretrainConfig) -> None:
+    """:func:`run` into ``cfg.out_dir``, by default the output folder Hydra made for this job."""
+    run(cfg, Path(cfg.out_dir) if cfg.out_dir is not None else Path(HydraConfig.get().runtime.output_dir))
+
+
+main = hydra_command("pretrain", PretrainConfig, run_in_output_folder)
 
 
 if __name__ == "__main__":

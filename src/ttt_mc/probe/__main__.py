@@ -17,23 +17,20 @@ from __future__ import annotations
 import copy
 from dataclasses import dataclass, fields
 
-import hydra
 import torch
-from omegaconf import DictConfig
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
-from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
+from ttt_mc._cli import hydra_command
 from ttt_mc.envs import make_env
 from ttt_mc.envs.task_config import TaskConfig
-from ttt_mc.errors import ConfigError, exit_on
 from ttt_mc.models import MaskedAutoencoderViT, build_mae
 from ttt_mc.models.encoder_config import EncoderConfig
 from ttt_mc.probe.features import FEATURES, encoder_features, pixel_features
 from ttt_mc.probe.frames import ProbeFrames, collect_probe_frames
 from ttt_mc.probe.ridge import RidgeProbe, fit_ridge, r2_score
 from ttt_mc.ttt import TTTHook, TTTSettings
-from ttt_mc.typed_config import MAX_COUNT, count, rule_of, setting, typed_config, unit_interval
+from ttt_mc.typed_config import MAX_COUNT, count, rule_of, setting, unit_interval
 
 VALIDATION_ENV_FRACTION = 0.25  # the last quarter of the fitting envs choose the ridge penalty
 MIN_FRAMES = 8  # fewer selected frames than this in a split: no score
@@ -198,13 +195,7 @@ def print_table(table: dict[tuple[str, str], ProbeScores], test: ProbeFrames, cf
         )
 
 
-@hydra.main(config_path=str(config_dir()), config_name="probe", version_base=HYDRA_VERSION_BASE)
-def main(cfg: DictConfig) -> None:
-    try:
-        config = typed_config(ProbeConfig, cfg)
-    except ConfigError as error:
-        exit_on(error)
-    run(config)
+main = hydra_command("probe", ProbeConfig, run)
 
 
 if __name__ == "__main__":
