@@ -12,8 +12,10 @@ from dataclasses import dataclass
 import pytest
 from omegaconf import OmegaConf
 
+import ttt_mc._cli as cli
 from ttt_mc._cli import hydra_command
 from ttt_mc.errors import ConfigError
+from ttt_mc.typed_config import typed_config
 
 # module -> the job name Hydra gives it (the module's last name, as when each module held its own @hydra.main)
 COMMANDS = {
@@ -65,10 +67,13 @@ def test_the_work_runs_on_the_typed_settings_and_user_errors_are_one_line(tmp_pa
             raise ConfigError("sweep='refused': expected another folder")
         seen.append(settings)
 
+    reads = []
+    monkeypatch.setattr(cli, "typed_config", lambda schema, cfg: reads.append(cfg) or typed_config(schema, cfg))
     monkeypatch.chdir(tmp_path)
     main = hydra_command("collect", EchoSettings, refuse_or_record)
     main(["sweep=somewhere", "out=table.csv"])
     assert seen == [EchoSettings(sweep="somewhere", out="table.csv")]
+    assert len(reads) == 1, "the app runs on the settings the early check read"
     for argv, message in [
         (["sweep=refused"], "error: sweep='refused': expected another folder\n"),
         (["colour=red"], "error: colour: unknown setting; expected one of sweep, out\n"),
@@ -94,3 +99,23 @@ def test_pretraining_refuses_a_bad_value_before_hydra_makes_its_output_folder(tm
     assert stopped.value.code == 2
     assert capsys.readouterr().err == "error: heldout_crops=-1: expected an integer >= 0 (at most 1e9)\n"
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_training_run_reads_its_command_line_once_before_hydra_writes(tmp_path, monkeypatch):
+    import ttt_mc.__main__ as training_cli
+    import ttt_mc.assembly.config as assembly_config
+    import ttt_mc.training as training
+
+    validated, trained = [], []
+    validate = assembly_config.validate_config
+    monkeypatch.setattr(
+        assembly_config, "validate_config", lambda cfg: validated.append(validate(cfg)) or validated[-1]
+    )
+    monkeypatch.setattr(training, "train", lambda config, run_dir: trained.append((config, run_dir)) or [])
+    monkeypatch.setattr(training_cli, "bound_openmp_spin", lambda: None)  # the test process's torch is loaded
+    monkeypatch.chdir(tmp_path)
+    tiny = ["scale.num_envs=2", "scale.horizon=8", "scale.iterations=2", "ppo.minibatches=2"]
+    monkeypatch.setattr(sys, "argv", ["ttt_mc", "method=oracle", *tiny, f"hydra.run.dir={tmp_path / 'run'}"])
+    training_cli.main()
+    assert len(validated) == 1, "validated by the early check only"
+    assert trained == [(validated[0], str(tmp_path / "run"))]

@@ -3,8 +3,9 @@
 Each command (``ttt-mc``, ``ttt-mc-evaluate``, ``ttt-mc-report``, ...) is a Hydra app on its ``conf/`` file.
 Before the app runs, :func:`run_command` composes the same command line with Hydra's compose API, so that an
 unknown name or a value of the wrong type is reported as one ``error:`` line on stderr with exit status 2
-(``HYDRA_FULL_ERROR=1`` shows the traceback) before Hydra writes anything. :func:`hydra_command` builds such a
-command from its config name, its settings dataclass and the function that does its work.
+(``HYDRA_FULL_ERROR=1`` shows the traceback) before Hydra writes anything; the app then runs on what that check
+read. :func:`hydra_command` builds such a command from its config name, its settings dataclass and the function
+that does its work.
 """
 
 from __future__ import annotations
@@ -18,7 +19,9 @@ from typing import TypeVar
 import hydra
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
+from hydra.core.hydra_config import HydraConfig
 from hydra.errors import HydraException, MissingConfigException
+from hydra.types import RunMode
 from omegaconf import DictConfig
 from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
 
@@ -84,27 +87,36 @@ def typed_settings(config_name: str, overrides: Sequence[str], schema: type[T]) 
     return typed_config(schema, compose_config(config_name, overrides))
 
 
+def checked_for_this_job(checked: T | None) -> T | None:
+    """What the early check read of the command line, where Hydra runs that command line as one job; None in a
+    multirun (``hydra.mode=MULTIRUN``), whose jobs each compose their own."""
+    return checked if HydraConfig.get().mode == RunMode.RUN else None
+
+
 def run_command(
-    app: Callable[[], None],
-    check: Callable[[list[str]], object],
+    app_for: Callable[[T | None], Callable[[], None]],
+    check: Callable[[list[str]], T],
     argv: Sequence[str] | None = None,
     rewrite: Callable[[list[str]], list[str]] | None = None,
 ) -> None:
-    """Check the command line with ``check`` (bad input: one ``error:`` line, exit 2), then run the Hydra app.
+    """Read the command line with ``check`` (bad input: one ``error:`` line, exit 2), then run the Hydra app
+    ``app_for(checked)``, ``checked`` being what ``check`` read: the app uses it (:func:`checked_for_this_job`)
+    rather than read the same command line again.
 
     ``rewrite`` turns a command's short forms into Hydra overrides first. Flags (``--help``, ``--cfg``, ``-m``)
-    are left to Hydra. ``argv`` (default ``sys.argv[1:]``) replaces the process's arguments, so that a test
-    can run a command in-process.
+    are left to Hydra (``checked`` is None then). ``argv`` (default ``sys.argv[1:]``) replaces the process's
+    arguments, so that a test can run a command in-process.
     """
     arguments = list(sys.argv[1:] if argv is None else argv)
+    checked = None
     if not any(argument.startswith("-") for argument in arguments):
         try:
             arguments = rewrite(arguments) if rewrite is not None else arguments
-            check(arguments)
+            checked = check(arguments)
         except UserError as error:
             exit_on(error)
     sys.argv = [sys.argv[0], *arguments]
-    app()
+    app_for(checked)()
 
 
 def hydra_command(
@@ -121,16 +133,20 @@ def hydra_command(
     ``__wrapped__``): each command's job, output folder and ``--help`` keep their module's name.
     """
 
-    @hydra.main(config_path=str(config_dir()), config_name=config_name, version_base=HYDRA_VERSION_BASE)
-    @functools.wraps(work)
-    def app(cfg: DictConfig) -> None:
-        try:
-            work(typed_config(schema, cfg))
-        except user_errors as error:
-            exit_on(error)
+    def app_for(checked: T | None) -> Callable[[], None]:
+        @hydra.main(config_path=str(config_dir()), config_name=config_name, version_base=HYDRA_VERSION_BASE)
+        @functools.wraps(work)
+        def app(cfg: DictConfig) -> None:
+            settings = checked_for_this_job(checked)
+            try:
+                work(typed_config(schema, cfg) if settings is None else settings)
+            except user_errors as error:
+                exit_on(error)
+
+        return app
 
     def main(argv: Sequence[str] | None = None) -> None:
         """The command line (``argv``: default ``sys.argv[1:]``)."""
-        run_command(app, lambda arguments: typed_settings(config_name, arguments, schema), argv, rewrite)
+        run_command(app_for, lambda arguments: typed_settings(config_name, arguments, schema), argv, rewrite)
 
     return main
