@@ -3,25 +3,31 @@
 Each command (``ttt-mc``, ``ttt-mc-evaluate``, ``ttt-mc-report``, ...) is a Hydra app on its ``conf/`` file.
 Before the app runs, :func:`run_command` composes the same command line with Hydra's compose API, so that an
 unknown name or a value of the wrong type is reported as one ``error:`` line on stderr with exit status 2
-(``HYDRA_FULL_ERROR=1`` shows the traceback) before Hydra writes anything.
+(``HYDRA_FULL_ERROR=1`` shows the traceback) before Hydra writes anything; the app then runs on what that check
+read. :func:`hydra_command` builds such a command from its config name, its settings dataclass and the function
+that does its work.
 """
 
 from __future__ import annotations
 
+import functools
 import sys
-import typing
 from collections.abc import Callable, Sequence
 from contextlib import nullcontext
 from typing import TypeVar
 
+import hydra
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
+from hydra.core.hydra_config import HydraConfig
 from hydra.errors import HydraException, MissingConfigException
-from omegaconf import DictConfig, OmegaConf
-from omegaconf.errors import ConfigKeyError, MissingMandatoryValue, OmegaConfBaseException, ValidationError
+from hydra.types import RunMode
+from omegaconf import DictConfig
+from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
 
 from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
 from ttt_mc.errors import ConfigError, UserError, exit_on
+from ttt_mc.typed_config import typed_config
 
 T = TypeVar("T")
 
@@ -37,28 +43,8 @@ def one_line(error: BaseException) -> str:
 USER_ERRORS = (UserError, FileNotFoundError)  # what a command reports as one line: input the user can fix
 
 
-TYPE_WORDS = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
-
-
-def _expected_type(schema: object, key: object) -> str:
-    """The type of ``schema``'s field ``key`` in words (``an integer or null``)."""
-    try:
-        hint = typing.get_type_hints(schema)[key]
-    except (TypeError, KeyError, NameError):
-        return "a value of the setting's type"
-    args = [arg for arg in typing.get_args(hint) if arg is not type(None)]
-    optional = len(args) == 1 and len(typing.get_args(hint)) == 2
-    inner = args[0] if optional else hint
-    word = TYPE_WORDS.get(inner, getattr(inner, "__name__", str(inner)))
-    return f"{word} or null" if optional else word
-
-
-def _omegaconf_error(cause: OmegaConfBaseException) -> ConfigError | None:
-    """OmegaConf's error for a value of the wrong type or an unknown key, as one line; None for others."""
-    if isinstance(cause, ValidationError) and cause.full_key:
-        return ConfigError(f"{cause.full_key}={cause.value!r}: expected {_expected_type(cause.object_type, cause.key)}")
-    if isinstance(cause, MissingMandatoryValue):
-        return ConfigError(f"{cause.full_key} is missing: expected {cause.full_key}=VALUE")
+def _unknown_key_error(cause: OmegaConfBaseException) -> ConfigError | None:
+    """OmegaConf's error for an override of a key the config does not have, as one line; None for others."""
     if isinstance(cause, (ConfigKeyError, AttributeError)):
         parent = cause.parent_node
         known = [key for key in parent if key != "hydra"] if isinstance(parent, DictConfig) else []
@@ -72,7 +58,7 @@ def _composition_error(error: HydraException) -> ConfigError:
         group, _, name = error.missing_cfg_file.rpartition("/")
         return ConfigError(f"{group}={name}: unknown {group}; expected one of {', '.join(error.options)}")
     cause = error.__cause__
-    converted = _omegaconf_error(cause) if isinstance(cause, OmegaConfBaseException) else None
+    converted = _unknown_key_error(cause) if isinstance(cause, OmegaConfBaseException) else None
     return converted or ConfigError(one_line(error))
 
 
@@ -95,51 +81,72 @@ def compose_config(config_name: str, overrides: Sequence[str]) -> DictConfig:
         raise _composition_error(error) from None
 
 
-def typed(cfg: DictConfig, schema: type[T]) -> T:
-    """The dataclass ``schema`` (its fields' types) filled from ``cfg`` (its values: the defaults live in
-    ``conf/``); a value of the wrong type, a missing or an unknown one is a :class:`ConfigError`."""
-    try:
-        return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), cfg))
-    except OmegaConfBaseException as error:
-        raise (_omegaconf_error(error) or ConfigError(one_line(error))) from None
-
-
 def typed_settings(config_name: str, overrides: Sequence[str], schema: type[T]) -> T:
-    """:func:`typed` of :func:`compose_config`: the command line's settings, or a :class:`ConfigError`."""
-    return typed(compose_config(config_name, overrides), schema)
+    """The command line's settings: :func:`~ttt_mc.typed_config.typed_config` of :func:`compose_config`, or a
+    :class:`ConfigError`."""
+    return typed_config(schema, compose_config(config_name, overrides))
 
 
-def run_typed(
-    work: Callable[[T], object],
-    cfg: DictConfig,
-    schema: type[T],
-    user_errors: tuple[type[Exception], ...] = USER_ERRORS,
-) -> None:
-    """The body of a command's Hydra app: ``work`` on the typed settings; ``user_errors`` are one ``error:`` line."""
-    try:
-        work(typed(cfg, schema))
-    except user_errors as error:
-        exit_on(error)
+def checked_for_this_job(checked: T | None) -> T | None:
+    """What the early check read of the command line, where Hydra runs that command line as one job; None in a
+    multirun (``hydra.mode=MULTIRUN``), whose jobs each compose their own."""
+    return checked if HydraConfig.get().mode == RunMode.RUN else None
 
 
 def run_command(
-    app: Callable[[], None],
-    check: Callable[[list[str]], object],
+    app_for: Callable[[T | None], Callable[[], None]],
+    check: Callable[[list[str]], T],
     argv: Sequence[str] | None = None,
     rewrite: Callable[[list[str]], list[str]] | None = None,
 ) -> None:
-    """Check the command line with ``check`` (bad input: one ``error:`` line, exit 2), then run the Hydra app.
+    """Read the command line with ``check`` (bad input: one ``error:`` line, exit 2), then run the Hydra app
+    ``app_for(checked)``, ``checked`` being what ``check`` read: the app uses it (:func:`checked_for_this_job`)
+    rather than read the same command line again.
 
     ``rewrite`` turns a command's short forms into Hydra overrides first. Flags (``--help``, ``--cfg``, ``-m``)
-    are left to Hydra. ``argv`` (default ``sys.argv[1:]``) replaces the process's arguments, so that a test
-    can run a command in-process.
+    are left to Hydra (``checked`` is None then). ``argv`` (default ``sys.argv[1:]``) replaces the process's
+    arguments, so that a test can run a command in-process.
     """
     arguments = list(sys.argv[1:] if argv is None else argv)
+    checked = None
     if not any(argument.startswith("-") for argument in arguments):
         try:
             arguments = rewrite(arguments) if rewrite is not None else arguments
-            check(arguments)
+            checked = check(arguments)
         except UserError as error:
             exit_on(error)
     sys.argv = [sys.argv[0], *arguments]
-    app()
+    app_for(checked)()
+
+
+def hydra_command(
+    config_name: str,
+    schema: type[T],
+    work: Callable[[T], object],
+    user_errors: tuple[type[Exception], ...] = USER_ERRORS,
+    rewrite: Callable[[list[str]], list[str]] | None = None,
+) -> Callable[[Sequence[str] | None], None]:
+    """The entry point ``main(argv=None)`` of the Hydra app on ``conf/<config_name>.yaml`` that runs ``work`` on
+    the settings typed as ``schema``; ``user_errors`` are one ``error:`` line, ``rewrite`` is :func:`run_command`'s.
+
+    The app wraps ``work``, and Hydra names the job after the module of the function it unwraps to (its
+    ``__wrapped__``): each command's job, output folder and ``--help`` keep their module's name.
+    """
+
+    def app_for(checked: T | None) -> Callable[[], None]:
+        @hydra.main(config_path=str(config_dir()), config_name=config_name, version_base=HYDRA_VERSION_BASE)
+        @functools.wraps(work)
+        def app(cfg: DictConfig) -> None:
+            settings = checked_for_this_job(checked)
+            try:
+                work(typed_config(schema, cfg) if settings is None else settings)
+            except user_errors as error:
+                exit_on(error)
+
+        return app
+
+    def main(argv: Sequence[str] | None = None) -> None:
+        """The command line (``argv``: default ``sys.argv[1:]``)."""
+        run_command(app_for, lambda arguments: typed_settings(config_name, arguments, schema), argv, rewrite)
+
+    return main
