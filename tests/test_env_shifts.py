@@ -8,15 +8,13 @@ import pytest
 import torch
 
 from ttt_mc.envs import gallery, make_env, shifts
+from ttt_mc.envs.factory import task_with_options
 from ttt_mc.envs.pixmc_env import build_model
 from ttt_mc.envs.tasks import TASKS
 
 
 def compiled(name: str, **options) -> mujoco.MjModel:
-    task = TASKS[name]
-    for key, value in options.items():
-        task = (task.options.get(key) or shifts.SCENE_SHIFTS[key])(task, value)
-    return build_model(task)[0]
+    return build_model(task_with_options(name, options)[0])[0]
 
 
 def geoms(model: mujoco.MjModel) -> dict[str, tuple]:
@@ -65,14 +63,14 @@ def test_lighting_changes_only_the_lights(value):
     assert (plain["headlight"] != shifted["headlight"]) == (light.intensity != 1.0)
 
 
-@pytest.mark.parametrize("value", shifts.SHIFT_VALUES["table_color"])
+@pytest.mark.parametrize("value", shifts.TABLE_SHIFT_VALUES["table_color"])
 def test_table_color_changes_only_the_table(value):
     assert changed_geoms("franka_reach", table_color=value) == {"table"}
     table = compiled("franka_reach", table_color=value).geom("table")
     np.testing.assert_allclose(table.rgba[:3], shifts.TABLE_COLORS[value])
 
 
-@pytest.mark.parametrize("value", shifts.SHIFT_VALUES["table_texture"])
+@pytest.mark.parametrize("value", shifts.TABLE_SHIFT_VALUES["table_texture"])
 def test_table_texture_changes_only_the_table(value):
     assert changed_geoms("franka_reach", table_texture=value) == {"table"}
     model = compiled("franka_reach", table_texture=value)
@@ -149,11 +147,22 @@ def test_each_shift_shows_in_the_pictures(options):
     assert not np.array_equal(plain_overview, overview) or not np.array_equal(plain_wrist, wrist)
 
 
-def test_scene_shifts_apply_to_every_task_family():
+def test_scene_shifts_apply_to_every_task_family_and_table_shifts_to_the_tasks_on_the_table():
     assert changed_geoms("franka_pick", table_color="blue") == {"table"}
+    assert changed_geoms("kuka_move", table_texture="speckle") == {"table"}
     assert changed_geoms("kuka_cabinet", lighting="dim") == set()
     env = make_env("franka_cabinet", 1, pixels=False, background="grey", camera_jitter="small")
     env.close()
+    for name in ("franka_cabinet", "kuka_cabinet"):  # the cabinet stands on the floor: no table to paint
+        assert not set(shifts.TABLE_SHIFTS) & set(shifts.task_shifts(TASKS[name]))
+        with pytest.raises(ValueError, match=rf"unknown option 'table_color' for task '{name}'; valid options: "):
+            make_env(name, 1, pixels=False, table_color="red")
+
+
+def test_table_shift_survives_an_option_that_builds_the_task_anew():
+    before = geoms(compiled("franka_pick", table_color="red", object="can"))
+    assert before == geoms(compiled("franka_pick", object="can", table_color="red"))
+    assert before["table"] == geoms(compiled("franka_pick", table_color="red"))["table"]
 
 
 def test_none_is_the_plain_task():
@@ -175,7 +184,8 @@ def test_unknown_values_name_the_valid_ones(option, value, valid):
 def test_shift_gallery_writes_each_shift_and_a_sheet(tmp_path):
     paths = gallery.write_shift_gallery(tmp_path, size=32)
     names = {p.name for p in paths}
-    count = sum(map(len, shifts.SHIFT_VALUES.values())) + sum(map(len, shifts.REACH_SHIFT_VALUES.values()))
+    value_lists = (shifts.SHIFT_VALUES, shifts.TABLE_SHIFT_VALUES, shifts.REACH_SHIFT_VALUES)
+    count = sum(len(values) for table in value_lists for values in table.values())
     assert len(paths) == 2 * count + 1 and "shifts.png" in names
     assert {"franka_reach_lighting-dim_wrist.png", "franka_reach_distractor-sphere_overview.png"} <= names
     assert "franka_reach_wrist.png" not in names, "the plain task's images belong to the main gallery"

@@ -214,8 +214,9 @@ def test_every_task_takes_every_shift_of_its_suite() -> None:
         shifts = task_shifts(task)
         assert set(SHIFT_VALUES) <= set(shifts) and set(task.shift_values) <= set(task.options), name
         assert ("goal_color" in shifts) == name.endswith("_reach"), name
-    for options in one_at_a_time(task_shifts(TASKS["franka_reach"]))[1:]:  # each builds (no rendering)
-        make_env("franka_reach", 1, pixels=False, **options).close()
+    for name in ("franka_reach", "franka_cabinet"):  # each builds (no rendering), on the table or not
+        for options in one_at_a_time(task_shifts(TASKS[name]))[1:]:
+            make_env(name, 1, pixels=False, **options).close()
 
 
 def test_gallery_writes_both_views_per_variant_and_a_sheet(tmp_path) -> None:

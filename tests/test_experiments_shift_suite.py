@@ -12,7 +12,7 @@ from omegaconf import OmegaConf
 from ttt_mc._cli import typed_settings
 from ttt_mc._paths import config_dir
 from ttt_mc.assembly.config import validate_config
-from ttt_mc.envs.shifts import SHIFT_VALUES
+from ttt_mc.envs.shifts import SHIFT_VALUES, TABLE_SHIFT_VALUES
 from ttt_mc.evaluation.settings import EvaluateSettings, EvaluationError, evaluation_overrides
 from ttt_mc.experiments.collect import collect
 from ttt_mc.experiments.report import write_report
@@ -37,7 +37,7 @@ def main(argv: list[str]) -> int:
     return 0
 
 
-REACH_SUITE_FIRST = 1 + len(SHIFT_VALUES) + 2  # plain scene, one value per scene shift, goal colour, distractor
+REACH_SUITE_FIRST = 1 + len(SHIFT_VALUES) + len(TABLE_SHIFT_VALUES) + 2  # plain, each shift's first value
 
 
 @pytest.fixture(scope="module")

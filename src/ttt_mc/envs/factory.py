@@ -8,15 +8,38 @@ import torch
 
 from ttt_mc.devices import available_cpus
 from ttt_mc.envs.pixmc_env import PixMCEnv
-from ttt_mc.envs.shifts import SCENE_SHIFTS
+from ttt_mc.envs.shifts import SCENE_SHIFTS, TABLE_SHIFTS
 from ttt_mc.envs.tasks import TASKS
+from ttt_mc.envs.tasks.base import TaskSpec
 
 ENV_OPTIONS = ("episode_length",)  # options handled by the env itself; tasks add their own (TaskSpec.options)
+SCENE_EDITS = {*SCENE_SHIFTS, *TABLE_SHIFTS}  # options that edit the task's scene, whatever built it
 
 
 def option_names(name: str) -> list[str]:
     """The ``**options`` that ``make_env`` accepts for task ``name``."""
     return sorted({*ENV_OPTIONS, *SCENE_SHIFTS, *TASKS[name].options})
+
+
+def task_with_options(name: str, options: Mapping[str, object]) -> tuple[TaskSpec, dict[str, object]]:
+    """Task ``name`` with its ``make_env`` ``options`` applied, and the env's own options (``episode_length``).
+
+    The scene and table shifts, edits on top of the task, apply after the options that build the task anew (Pick's
+    ``object``), in whatever order they are given.
+    """
+    task = TASKS[name]
+    env_options = {}
+    edits_last = sorted(options.items(), key=lambda item: item[0] in SCENE_EDITS)  # stable: the rest in order
+    for key, value in edits_last:
+        if key in task.options:
+            task = task.options[key](task, value)
+        elif key in SCENE_SHIFTS:
+            task = SCENE_SHIFTS[key](task, value)
+        elif key in ENV_OPTIONS:
+            env_options[key] = value
+        else:
+            raise ValueError(f"unknown option {key!r} for task {name!r}; valid options: {option_names(name)}")
+    return task, env_options
 
 
 def make_env(
@@ -40,7 +63,8 @@ def make_env(
     ``pin_memory`` puts the pixels in page-locked memory (needs CUDA), for a policy on the GPU.
     ``reward_scales`` overrides any subset of the task's reward scales (``env.task.reward_scales`` lists them).
     ``options``: ``episode_length`` (int, default the spec's), a scene shift of ``shifts.SCENE_SHIFTS`` (any task)
-    or a task-specific option of that task.
+    or a task-specific option of that task (the table shifts where the task has the table):
+    :func:`task_with_options`.
     """
     if name not in TASKS:
         raise ValueError(f"unknown task {name!r}; valid names: {sorted(TASKS)}")
@@ -49,17 +73,7 @@ def make_env(
     for arg, value in (("num_envs", num_envs), ("image_size", image_size)):
         if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
             raise ValueError(f"{arg} must be a positive int, got {value!r}")
-    task = TASKS[name]
-    env_options = {}
-    for key, value in options.items():
-        if key in task.options:
-            task = task.options[key](task, value)
-        elif key in SCENE_SHIFTS:
-            task = SCENE_SHIFTS[key](task, value)
-        elif key in ENV_OPTIONS:
-            env_options[key] = value
-        else:
-            raise ValueError(f"unknown option {key!r} for task {name!r}; valid options: {option_names(name)}")
+    task, env_options = task_with_options(name, options)
     if reward_scales is not None:
         if not isinstance(reward_scales, Mapping):
             raise ValueError(f"reward_scales must be a mapping of term name to number, got {reward_scales!r}")

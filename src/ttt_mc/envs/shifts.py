@@ -1,8 +1,9 @@
 """Test-time shifts beyond the paper's: scene edits that change only what they name, as ``make_env`` options.
 
-Scene shifts (every task): ``lighting`` (intensity or direction), ``table_color``, ``table_texture``,
-``background`` (colour behind the scene) and ``camera_jitter`` (the wrist camera moved by a few mm and turned by a
-few degrees). Reach shifts (``reach_options``, FrankaReach/KukaReach): ``goal_color`` and a ``distractor`` sphere.
+Scene shifts (every task): ``lighting`` (intensity or direction), ``background`` (colour behind the scene) and
+``camera_jitter`` (the wrist camera moved by a few mm and turned by a few degrees). Table shifts (the tasks set on
+the table: reach, pick, move; the cabinet stands on the floor): ``table_color``, ``table_texture``. Reach shifts
+(``reach_options``, FrankaReach/KukaReach): ``goal_color`` and a ``distractor`` sphere.
 
 Each option maps ``(task, value) -> task``: the value ``None`` is the plain task; otherwise the task's MjSpec gets
 the edit after its own props (after the robot, for the camera), so the physics, rewards and oracle state are the
@@ -200,18 +201,17 @@ def camera_jitter(task: TaskSpec, value: object) -> TaskSpec:
 
 SCENE_SHIFTS: dict[str, TaskOption] = {
     "lighting": lighting,
-    "table_color": table_color,
-    "table_texture": table_texture,
     "background": background,
     "camera_jitter": camera_jitter,
 }
 SHIFT_VALUES = {
     "lighting": tuple(LIGHTING),
-    "table_color": tuple(TABLE_COLORS),
-    "table_texture": TABLE_TEXTURES,
     "background": tuple(BACKGROUND_COLORS),
     "camera_jitter": tuple(CAMERA_JITTER),
 }
+# Options of the tasks whose scene has the table (``assets.scene.add_table``)
+TABLE_SHIFTS: dict[str, TaskOption] = {"table_color": table_color, "table_texture": table_texture}
+TABLE_SHIFT_VALUES = {"table_color": tuple(TABLE_COLORS), "table_texture": TABLE_TEXTURES}
 
 
 # --- reach shifts --------------------------------------------------------------------------------------------
@@ -271,8 +271,10 @@ REACH_SHIFT_VALUES = {"goal_color": tuple(GOAL_COLORS), "distractor": REACH_DIST
 
 # --- suites ----------------------------------------------------------------------------------------------------
 def task_shifts(task: TaskSpec) -> dict[str, tuple[str, ...]]:
-    """Every shift ``task`` takes, with its named values: the scene shifts and the task's own (``shift_values``)."""
-    return {**SHIFT_VALUES, **task.shift_values}
+    """Every shift ``task`` takes, with its named values: the scene shifts, the table shifts where the task has the
+    table (among its options), and the task's own (``shift_values``)."""
+    on_the_table = set(TABLE_SHIFTS) <= set(task.options)
+    return {**SHIFT_VALUES, **(TABLE_SHIFT_VALUES if on_the_table else {}), **task.shift_values}
 
 
 def one_at_a_time(values: Mapping[str, Sequence[str]], first_only: bool = False) -> list[dict[str, str]]:

@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 
 from ttt_mc.envs.assets.scene import add_goal
+from ttt_mc.envs.shifts import TABLE_SHIFTS
 from ttt_mc.envs.sim import BatchSim, uniform_around
 from ttt_mc.envs.state_layout import StateParts
 from ttt_mc.envs.tasks import pick
@@ -77,7 +78,7 @@ def move_task(robot: MoveRobot, scene: ObjectScene | None = None) -> TaskSpec:
         success_rule=robot.success_rule,
         task_state_parts=task_state_parts,
         failure=dropped(scene, robot.pick.drop_threshold),
-        options=object_options(lambda s: move_task(robot, s), scene),
+        options={**TABLE_SHIFTS, **object_options(lambda s: move_task(robot, s), scene)},
         shift_values=pick.OBJECT_SHIFT_VALUES,
     )
 

@@ -45,6 +45,7 @@ from ttt_mc.envs.assets.franka import add_franka
 from ttt_mc.envs.assets.kuka import add_kuka_self_colliding
 from ttt_mc.envs.assets.scene import add_table
 from ttt_mc.envs.robot import RobotDescription
+from ttt_mc.envs.shifts import TABLE_SHIFTS
 from ttt_mc.envs.sim import BatchSim
 from ttt_mc.envs.state_layout import StateParts
 from ttt_mc.envs.tasks.base import RewardTerm, TaskSpec, action_penalty, fingertips, inverse_tip_dists
@@ -215,7 +216,7 @@ def pick_task(robot: PickRobot, scene: ObjectScene | None = None) -> TaskSpec:
         success=lambda sim: height_dist(sim) <= PICK_SUCCESS_RADIUS,
         task_state_parts=task_state_parts,
         failure=dropped(scene, robot.drop_threshold),
-        options=object_options(lambda s: pick_task(robot, s), scene),
+        options={**TABLE_SHIFTS, **object_options(lambda s: pick_task(robot, s), scene)},
         shift_values=OBJECT_SHIFT_VALUES,
     )
 

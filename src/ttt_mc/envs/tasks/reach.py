@@ -29,7 +29,7 @@ from ttt_mc.envs.assets.kuka import add_kuka
 from ttt_mc.envs.assets.scene import add_goal, add_table
 from ttt_mc.envs.camera import project_to_image
 from ttt_mc.envs.robot import RobotDescription
-from ttt_mc.envs.shifts import REACH_SHIFT_VALUES, reach_options
+from ttt_mc.envs.shifts import REACH_SHIFT_VALUES, TABLE_SHIFTS, reach_options
 from ttt_mc.envs.sim import BatchSim, uniform_around
 from ttt_mc.envs.state_layout import StateParts
 from ttt_mc.envs.tasks.base import TaskSpec, action_penalty, grasp_midpoint
@@ -91,7 +91,7 @@ def reach_task(robot: ReachRobot) -> TaskSpec:
         reward_scales=dict(robot.reward_scales),
         success=lambda sim: goal_dist(sim) <= BONUS_RADIUS,
         task_state_parts=task_state_parts,
-        options={**reach_options(robot.goal_init, GOAL_DELTA), "oracle_goal": oracle_goal},
+        options={**TABLE_SHIFTS, **reach_options(robot.goal_init, GOAL_DELTA), "oracle_goal": oracle_goal},
         shift_values=REACH_SHIFT_VALUES,
     )
 
