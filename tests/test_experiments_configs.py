@@ -81,16 +81,17 @@ def test_cpu_reach_runs_seed_by_seed_so_a_stopped_grid_compares_the_methods_on_t
     assert order == [("0", "mvp"), ("0", "ttt"), ("1", "mvp"), ("1", "ttt"), ("2", "mvp"), ("2", "ttt")]
 
 
-def test_the_norms_ttt_method_is_the_papers_ttt_adapting_only_its_norms():
-    """``method=ttt_norms`` (the encoder71_reach grid's third method) differs from ``method=ttt`` in its name and
-    its trainable parameters only, so the grid compares the variant, nothing else."""
+def test_the_anchored_adam_method_is_the_papers_ttt_with_adam_and_a_weight_anchor():
+    """``method=ttt_adam_anchor`` (the encoder71_reach grid's third method) differs from ``method=ttt`` in its name,
+    its optimiser and its anchor only, so the grid compares that variant, nothing else."""
     register_resolvers()
     with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
-        ttt, variant = (compose("config", [f"method={name}"]).method for name in ("ttt", "ttt_norms"))
-    assert variant.name == "ttt_norms" and variant.ttt.trainable == "norms" and ttt.ttt.trainable == "all"
+        ttt, variant = (compose("config", [f"method={name}"]).method for name in ("ttt", "ttt_adam_anchor"))
+    assert variant.name == "ttt_adam_anchor" and (variant.ttt.optimizer, variant.ttt.anchor) == ("adam", "weights")
     differing = {key for key in ttt.ttt if ttt.ttt[key] != variant.ttt[key]}
-    assert differing == {"trainable"}
+    assert differing == {"optimizer", "anchor"}
     from ttt_mc.assembly.config import validate_config
 
     with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
-        assert validate_config(compose("config", ["method=ttt_norms"])).ttt_settings().trainable == "norms"
+        settings = validate_config(compose("config", ["method=ttt_adam_anchor"])).ttt_settings()
+    assert (settings.optimizer, settings.anchor, settings.anchor_weight) == ("adam", "weights", 1.0)
