@@ -212,9 +212,15 @@ def test_the_probes_ttt_copy_adapts_as_the_variant_says_and_leaves_the_packaged_
     frames = torch.randint(0, 256, (8, 3, 32, 32), dtype=torch.uint8, generator=torch.Generator().manual_seed(0))
     before = {name: p.detach().clone() for name, p in mae.encoder.named_parameters()}
     ttt = probe_ttt("ttt.rounds=2", "ttt.steps=1", "ttt.batch_size=4", "ttt.trainable=norms", "ttt.mask_ratio=0.5")
-    adapted = adapted_copy(mae, frames, ttt, autocast=False)
+    adapted, trace = adapted_copy(mae, frames, ttt, autocast=False)
     moved = {n for n, p in adapted.encoder.named_parameters() if not torch.equal(p.detach(), before[n])}
     assert moved and all(".norm" in f".{n}" for n in moved), moved
+    change = sum((a.detach() - before[n]).double().pow(2).sum() for n, a in adapted.encoder.named_parameters())
+    size = sum(p.detach().double().pow(2).sum() for p in mae.encoder.parameters())
+    assert trace.weight_change == pytest.approx(float((change / size) ** 0.5)) and trace.weight_change > 0
+    assert trace.first_loss > 0 and trace.last_loss > 0
+    assert trace.line(2).startswith("TTT: 2 rounds, reconstruction loss ")
+    assert adapted_copy(mae, frames, probe_ttt("ttt.rounds=0"), autocast=False)[1] is None
     assert all(torch.equal(p, before[n]) for n, p in mae.encoder.named_parameters()), "the original is untouched"
     with pytest.raises(ValueError, match=r"^ttt.anchor='l2': expected one of none, weights, features$"):
         adapted_copy(mae, frames, probe_ttt("ttt.anchor=l2"), autocast=False)

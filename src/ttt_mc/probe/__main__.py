@@ -120,17 +120,46 @@ def probe_scores(features: dict[str, torch.Tensor], frames: dict[str, ProbeFrame
     return ProbeScores(accuracy, view_r2.item(), u_r2, v_r2, state_r2.mean().item())
 
 
+@dataclass(frozen=True)
+class TTTTrace:
+    """How far the probe's TTT rounds took the encoder: the reconstruction loss of the first and the last round,
+    and the encoder's weights' change relative to their size (L2 over all parameters)."""
+
+    first_loss: float
+    last_loss: float
+    weight_change: float
+
+    def line(self, rounds: int) -> str:
+        return (
+            f"TTT: {rounds} rounds, reconstruction loss {self.first_loss:.3f} (first round) -> {self.last_loss:.3f} "
+            f"(last); encoder weights moved {100 * self.weight_change:.2f} % (relative L2)"
+        )
+
+
+def weight_change(before: torch.nn.Module, after: torch.nn.Module) -> float:
+    """``||after - before|| / ||before||`` over all parameters of two modules of one architecture."""
+    pairs = list(zip(before.parameters(), after.parameters(), strict=True))
+    moved = sum(float((a.detach().double() - b.detach().double()).pow(2).sum()) for b, a in pairs)
+    size = sum(float(b.detach().double().pow(2).sum()) for b, _ in pairs)
+    return (moved / size) ** 0.5
+
+
 def adapted_copy(
     mae: MaskedAutoencoderViT, pixels: torch.Tensor, ttt: ProbeTTTConfig, autocast: bool
-) -> MaskedAutoencoderViT:
-    """A copy of ``mae`` after ``ttt.rounds`` calls of a :class:`TTTHook` (every_k=1) on ``pixels``."""
+) -> tuple[MaskedAutoencoderViT, TTTTrace | None]:
+    """A copy of ``mae`` after ``ttt.rounds`` calls of a :class:`TTTHook` (every_k=1) on ``pixels``, and how far
+    they took it (None for no rounds)."""
     adapted = copy.deepcopy(mae)
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(len(pixels)))
     buffer.extend(TensorDict({"pixels": pixels}, [len(pixels)]))
     hook = TTTHook(adapted, buffer, ttt.settings(every_k=1), autocast=autocast)  # a round per call
+    losses = []
     for _ in range(ttt.rounds):
         hook()
-    return adapted
+        losses.append(hook.last_loss)
+    if not losses:
+        return adapted, None
+    return adapted, TTTTrace(losses[0], losses[-1], weight_change(mae.encoder, adapted.encoder))
 
 
 def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
@@ -148,12 +177,12 @@ def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
     enc = cfg.encoder
     packaged = build_mae(enc.name, enc.checkpoint, img_size=cfg.image_size)
     torch.manual_seed(cfg.seed)
+    random_init = build_mae(enc.name, None, img_size=cfg.image_size)
+    adapted, trace = adapted_copy(packaged, fitting.pixels, cfg.ttt, cfg.autocast)
     encoders = {
         f"{enc.checkpoint}": packaged,
-        "random init": build_mae(enc.name, None, img_size=cfg.image_size),
-        f"{enc.checkpoint} + {cfg.ttt.rounds} TTT rounds": adapted_copy(
-            packaged, fitting.pixels, cfg.ttt, cfg.autocast
-        ),
+        "random init": random_init,
+        f"{enc.checkpoint} + {cfg.ttt.rounds} TTT rounds": adapted,
     }
     table = {}
     for name, mae in encoders.items():
@@ -165,6 +194,8 @@ def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
         {split: pixel_features(f.pixels, grid) for split, f in frames.items()}, frames
     )
     print_table(table, frames["test"], cfg)
+    if trace is not None:
+        print(trace.line(cfg.ttt.rounds))
     return table
 
 
