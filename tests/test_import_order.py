@@ -15,7 +15,7 @@ PACKAGE = Path(ttt_mc.__file__).parent
 # Bottom to top: a room imports only rooms of lower layers (the helpers of layer 0 also each other). A new room
 # must be placed here.
 LAYERS = (
-    {"errors", "_io", "_paths", "_openmp", "_cli", "devices", "typed_config"},
+    {"errors", "_io", "_paths", "_openmp", "_launcher", "_cli", "devices", "typed_config"},
     {"envs", "models"},
     {"ttt", "pretrain"},
     {"probe", "rollout", "assembly"},

@@ -2,9 +2,10 @@
 
 Rooms, bottom to top; each imports only rooms below it, the helpers also each other (``tests/test_import_order.py``
 checks it):
-  ``errors``, ``_io``, ``_paths``, ``_openmp``, ``_cli``, ``devices``, ``typed_config``  helpers (``_cli``: the
-  command lines' composition and one-line errors, each command's Hydra app; ``devices``: CPU cores and the torch
-  device; ``typed_config``: a Hydra config read into dataclasses)
+  ``errors``, ``_io``, ``_paths``, ``_openmp``, ``_launcher``, ``_cli``, ``devices``, ``typed_config``  helpers
+  (``_launcher``: a grid's workers know their launcher; ``_cli``: the command lines' composition and one-line
+  errors, each command's Hydra app; ``devices``: CPU cores and the torch device; ``typed_config``: a Hydra config
+  read into dataclasses)
   ``envs`` (MuJoCo PixMC tasks)  and  ``models`` (ViT, MAE, policy modules): they know nothing of each other
   ``ttt`` (test-time training of the encoder) and ``pretrain`` (MAE pre-training): they use ``models``
   ``rollout`` (episodes of a policy, counted fairly), ``assembly`` (a run's typed config, memory estimate and run

@@ -12,6 +12,7 @@ missing or foreign checkpoint, a run that cannot fit in memory) leaves nothing b
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable
 from typing import TYPE_CHECKING
@@ -22,6 +23,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from ttt_mc._cli import checked_for_this_job, compose_config, job_overrides, run_command
+from ttt_mc._launcher import launcher_gone, launcher_of_this_process, mark_launcher
 from ttt_mc._openmp import bound_openmp_spin
 from ttt_mc._paths import HYDRA_VERSION_BASE, config_dir
 from ttt_mc.errors import ConfigError, UserError, exit_on
@@ -90,6 +92,7 @@ def training_app(checked: tuple[DictConfig, TrainConfig] | None) -> Callable[[],
         from ttt_mc.training.summary import run_summary
 
         run_dir = HydraConfig.get().runtime.output_dir
+        launcher = launcher_of_this_process()
         read_before = checked_for_this_job(checked)
         try:
             if read_before is not None:
@@ -108,6 +111,8 @@ def training_app(checked: tuple[DictConfig, TrainConfig] | None) -> Callable[[],
             exit_on(error)
         except TrainingInterrupted as stopped:  # SIGINT/SIGTERM: checkpointed at the last finished iteration
             print(stopped, file=sys.stderr)
+            if launcher_gone(launcher):  # a worker with no launcher to report to: a normal exit would wait on it
+                os._exit(stopped.exit_code)
             sys.exit(stopped.exit_code)
         print("\n".join(run_summary(rows, cfg, run_dir)))
 
@@ -115,9 +120,11 @@ def training_app(checked: tuple[DictConfig, TrainConfig] | None) -> Callable[[],
 
 
 def main() -> None:
-    """The CLI: bound the OpenMP spin (:mod:`ttt_mc._openmp`, before anything imports torch), register the
-    run-folder resolver, check the command line, then run the app."""
+    """The CLI: bound the OpenMP spin (:mod:`ttt_mc._openmp`, before anything imports torch), mark this process
+    as the launcher of a grid's workers (:mod:`ttt_mc._launcher`), register the run-folder resolver, check the
+    command line, then run the app."""
     bound_openmp_spin()
+    mark_launcher()
     OmegaConf.register_new_resolver("resume_or", resume_or, replace=True)
     run_command(training_app, check_command_line)
 

@@ -316,12 +316,13 @@ def train(cfg: TrainConfig, run_dir: str | Path) -> list[dict]:
                 progress.update(frames_per_batch)
                 progress.set_postfix(progress_postfix(row))
                 last = state.iteration == iterations
-                if stop.received or last or state.iteration % cfg.scale.checkpoint_every == 0:
+                stopping = stop.check()
+                if stopping or last or state.iteration % cfg.scale.checkpoint_every == 0:
                     run.save_checkpoint(state.state_dict())
                     run.save_curves(state.rows, f"{cfg.task.name} / {cfg.method.name}")
                     gc.collect()  # reference cycles (plots, evaluation rollouts) outlive gen 0: free them here
-                if stop.received:
-                    raise TrainingInterrupted(stop.received, state.iteration, str(run.checkpoint))
+                if stopping:
+                    raise TrainingInterrupted(stopping, state.iteration, str(run.checkpoint), stop.reason)
     finally:
         progress.close()
         t.close()
