@@ -155,6 +155,7 @@ def test_probe_cli_prints_a_row_per_encoder_and_feature(capsys):
     assert all(0.0 <= s.in_view_accuracy <= 1.0 and math.isfinite(s.task_state_r2) for s in table.values())
     out = capsys.readouterr().out
     assert "| builtin + 1 TTT rounds | mean_patch |" in out and "goal in view in" in out
+    assert "\nTTT: 1 rounds, reconstruction loss " in out and "% (relative L2)" in out
 
 
 def test_patch_grid_keeps_each_token_in_its_place_and_averages_to_the_mean_patch():

@@ -163,8 +163,9 @@ def adapted_copy(
 
 
 def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
-    """Collect frames, build the three encoders, probe each feature and the raw pixels; print and return the
-    table. Callable without Hydra: ``run(typed_config(ProbeConfig, composed))``."""
+    """Collect frames, build the encoders (packaged, random, packaged after TTT where ``ttt.rounds`` > 0), probe
+    each feature and the raw pixels; print and return the table. Callable without Hydra:
+    ``run(typed_config(ProbeConfig, composed))``."""
     if cfg.threads is not None:
         torch.set_num_threads(int(cfg.threads))
     fitting = frames_for(cfg, cfg.frames, seed=cfg.seed + 1)
@@ -179,11 +180,9 @@ def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
     torch.manual_seed(cfg.seed)
     random_init = build_mae(enc.name, None, img_size=cfg.image_size)
     adapted, trace = adapted_copy(packaged, fitting.pixels, cfg.ttt, cfg.autocast)
-    encoders = {
-        f"{enc.checkpoint}": packaged,
-        "random init": random_init,
-        f"{enc.checkpoint} + {cfg.ttt.rounds} TTT rounds": adapted,
-    }
+    encoders = {f"{enc.checkpoint}": packaged, "random init": random_init}
+    if trace is not None:  # ttt.rounds=0: no TTT row
+        encoders[f"{enc.checkpoint} + {cfg.ttt.rounds} TTT rounds"] = adapted
     table = {}
     for name, mae in encoders.items():
         feats = {split: encoder_features(mae.encoder, f.pixels, autocast=cfg.autocast) for split, f in frames.items()}
