@@ -86,7 +86,7 @@ def run_summary(rows: Sequence[Mapping], cfg: DictConfig, run_dir: str | Path) -
     lines += ["next:", f"  python -m ttt_mc.evaluate run={run_dir}    # deterministic episodes, into its eval/"]
     if preset == "cpu":
         command = f"python -m ttt_mc task={task} method={method} scale=cpu_long"
-        lines.append(f"  {command}    # 1.64 M steps, where the oracle reaches: about an hour")
+        lines.append(f"  {command}    # 1.64 M steps, where the oracle and MVP reach: 1-1.5 h on 2 cores")
     sweep = run_dir.parent
     lines.append(
         f"  python -m ttt_mc.report sweep={sweep} out={sweep / 'report.md'}    # tables and figures of the runs there"
