@@ -76,3 +76,6 @@ def test_the_interruption_says_why_it_stopped():
     orphaned = TrainingInterrupted(signal.SIGHUP, 3, "c.pt", "the grid's launcher (pid 7) exited")
     assert str(orphaned).startswith("the grid's launcher (pid 7) exited: stopped after iteration 3")
     assert orphaned.exit_code == 128 + signal.SIGHUP
+    in_a_grid = TrainingInterrupted(signal.SIGINT, 3, "runs/g/method=mvp,seed=0/checkpoint.pt")
+    assert str(in_a_grid).endswith("(continue with python -m ttt_mc \"resume='runs/g/method=mvp,seed=0'\")")
+    assert str(by_signal).endswith("(continue with python -m ttt_mc resume=run)")

@@ -71,3 +71,19 @@ def test_summary_without_committed_figures_says_so(task, preset, frames):
 def test_summary_of_a_run_without_iterations():
     lines = run_summary([], run_config("franka_reach", "ttt", "cpu"), RUN_DIR)
     assert "reached: no iteration finished" in lines and not any("% success" in line for line in lines)
+
+
+def test_the_next_commands_of_a_grid_run_are_quoted_so_they_run_as_printed():
+    """A grid's run folder is named by its overrides (``method=mvp,seed=0,...``): bare, Hydra would read that as
+    syntax; printed quoted, the shell hands Hydra ``run='...'``, which it reads back as the folder."""
+    import shlex
+
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    grid_run = Path("runs/encoder71_reach/method=mvp,seed=0,task=franka_reach")
+    lines = run_summary([last_row(1_638_400)], run_config("franka_reach", "mvp", "cpu_long"), grid_run)
+    evaluate = next(line for line in lines if "ttt_mc.evaluate" in line).split("#")[0]
+    arguments = shlex.split(evaluate)[3:]  # after python -m ttt_mc.evaluate, as the shell passes them
+    assert arguments == [f"run='{grid_run}'"]
+    assert OverridesParser.create().parse_override(arguments[0]).value() == str(grid_run)
+    assert f"python -m ttt_mc.report sweep={grid_run.parent} out={grid_run.parent / 'report.md'}" in "\n".join(lines)

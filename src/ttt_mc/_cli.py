@@ -11,6 +11,7 @@ that does its work.
 from __future__ import annotations
 
 import functools
+import re
 import sys
 from collections.abc import Callable, Sequence
 from contextlib import nullcontext
@@ -60,6 +61,16 @@ def _composition_error(error: HydraException) -> ConfigError:
     cause = error.__cause__
     converted = _unknown_key_error(cause) if isinstance(cause, OmegaConfBaseException) else None
     return converted or ConfigError(one_line(error))
+
+
+PLAIN_VALUE = re.compile(r"[\w./+:@%-]*")  # what Hydra reads as one bare value (no = , quotes, brackets, spaces)
+
+
+def override(key: str, value: object) -> str:
+    """``key=value`` as a command line to paste into a shell: quoted for Hydra where the value holds its syntax (a
+    grid's run folder ``method=mvp,seed=0,...``), so the command runs as printed."""
+    text = str(value)
+    return f"{key}={text}" if PLAIN_VALUE.fullmatch(text) else f"\"{key}='{text}'\""
 
 
 def job_overrides(overrides: Sequence[str]) -> list[str]:

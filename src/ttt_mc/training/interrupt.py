@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import signal
 import threading
+from pathlib import Path
 from types import FrameType
 
+from ttt_mc._cli import override
 from ttt_mc._launcher import launcher_gone, launcher_of_this_process
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -23,7 +25,7 @@ class TrainingInterrupted(RuntimeError):
     def __init__(self, signum: int, iteration: int, checkpoint: str, reason: str | None = None) -> None:
         super().__init__(
             f"{reason or signal.Signals(signum).name + ' received'}: stopped after iteration {iteration}; "
-            f"checkpoint {checkpoint} (continue with resume=<run folder>)"
+            f"checkpoint {checkpoint} (continue with python -m ttt_mc {override('resume', Path(checkpoint).parent)})"
         )
         self.signum = signum
         self.exit_code = 128 + signum

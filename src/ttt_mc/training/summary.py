@@ -15,6 +15,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from ttt_mc._cli import override
 from ttt_mc.assembly.run_dir import CURVES_FILE, METRICS_FILE
 
 FIGURES_FILE = Path(__file__).with_name("committed_figures.yaml")
@@ -83,12 +84,14 @@ def run_summary(rows: Sequence[Mapping], cfg: DictConfig, run_dir: str | Path) -
         lines.append(
             f"what to expect: no committed run of {task} at scale={preset} with {frames:,} steps to compare with"
         )
-    lines += ["next:", f"  python -m ttt_mc.evaluate run={run_dir}    # deterministic episodes, into its eval/"]
+    evaluate = f"python -m ttt_mc.evaluate {override('run', run_dir)}"
+    lines += ["next:", f"  {evaluate}    # deterministic episodes, into its eval/"]
     if preset == "cpu":
         command = f"python -m ttt_mc task={task} method={method} scale=cpu_long"
         lines.append(f"  {command}    # 1.64 M steps, where the oracle and MVP reach: 1-1.5 h on 2 cores")
     sweep = run_dir.parent
     lines.append(
-        f"  python -m ttt_mc.report sweep={sweep} out={sweep / 'report.md'}    # tables and figures of the runs there"
+        f"  python -m ttt_mc.report {override('sweep', sweep)} {override('out', sweep / 'report.md')}"
+        "    # tables and figures of the runs there"
     )
     return lines
