@@ -28,7 +28,7 @@ from ttt_mc.evaluation.recording import EpisodeRecorder
 from ttt_mc.evaluation.settings import EvaluateSettings, EvaluationError
 from ttt_mc.models import MaskedAutoencoderViT
 from ttt_mc.rollout.episodes import ScriptedPolicy, run_episodes
-from ttt_mc.ttt import DeploymentTTT, TTTSettings
+from ttt_mc.ttt import DeploymentTTT
 
 MODEL_KEYS = ("actor", "critic", "mae")
 
@@ -76,9 +76,8 @@ def deployment_adapter(
         return None
     if mae is None:
         raise ValueError(f"adapt={adapt.mode} needs a pixel policy with an encoder; this run's method has none")
-    shared = {spec.name for spec in dataclasses.fields(TTTSettings)} & {spec.name for spec in dataclasses.fields(adapt)}
     try:
-        ttt = TTTSettings(**{name: getattr(adapt, name) for name in shared})
+        ttt = adapt.settings()
     except ConfigError as error:  # named as the command line spells it
         raise ConfigError(f"adapt.{error}") from None
     return DeploymentTTT(

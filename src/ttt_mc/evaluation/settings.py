@@ -17,6 +17,8 @@ from hydra.errors import OverrideParseException
 
 from ttt_mc.errors import UserError
 from ttt_mc.ttt.deployment import ADAPT_MODES
+from ttt_mc.ttt.settings import TTTRoundConfig
+from ttt_mc.typed_config import count
 
 POLICIES = ("trained", "scripted")
 SHORT_FORMS = {"adapt": "adapt.mode", "task": "task.name"}
@@ -26,24 +28,16 @@ class EvaluationError(UserError):
     """Bad evaluation input: printed as one line, exit status 2."""
 
 
-@dataclass
-class AdaptSettings:
-    """``adapt``: deployment-time TTT (:class:`ttt_mc.ttt.DeploymentTTT`); ``mode=off`` never adapts. The fields
-    after ``window`` are :class:`~ttt_mc.ttt.TTTSettings`' (their rules), the TTT variants included."""
+@dataclass(kw_only=True)
+class AdaptSettings(TTTRoundConfig):
+    """``adapt``: deployment-time TTT (:class:`ttt_mc.ttt.DeploymentTTT`); ``mode=off`` never adapts. The other
+    fields are ``method.ttt``'s of the same name (their rules), the TTT variants included; deployment paces itself
+    in env steps (``every``) on its last ``window`` frames."""
 
     mode: str
-    every: int
-    window: int
-    steps: int
-    batch_size: int
-    mask_ratio: float
-    optimizer: str
-    lr: float
-    loss_on_visible: bool
-    trainable: str
-    last_blocks: int
-    anchor: str
-    anchor_weight: float
+    every: int = count()
+    window: int = count()
+    steps: int = count()  # gradient steps per adaptation
 
 
 @dataclass
