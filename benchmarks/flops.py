@@ -7,10 +7,11 @@ optimiser are not. Shared by ``pretrain_throughput.py`` and ``throughput.py``.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import torch
 
-from ttt_mc.models.mae import ViTSize
+from ttt_mc.models.mae import ViTEncoder, ViTSize
 
 MATMUL_SIZE = 2048
 MATMUL_REPEATS = 10
@@ -41,6 +42,23 @@ def training_flops_per_image(size: ViTSize, img_size: int, mask_ratio: float) ->
     forward += size.decoder_depth * block_flops(patches + 1, size.decoder_embed_dim, size.mlp_ratio)
     forward += 2 * (patches + 1) * size.decoder_embed_dim * patch_dim
     return 3 * forward
+
+
+def encoder_matmuls(encoder: ViTEncoder, images: int) -> Callable[[], None]:
+    """The encoder's patch projection and linear layers, on random inputs shaped as for ``images`` whole images and
+    in the dtype of its weights (bf16 in the copy that runs under autocast): its matrix products but attention's."""
+    linears = [layer for layer in encoder.blocks.modules() if isinstance(layer, torch.nn.Linear)]
+    dtype = linears[0].weight.dtype
+    inputs = [torch.randn(images * (encoder.num_patches + 1), layer.in_features, dtype=dtype) for layer in linears]
+    patch = encoder.patch_embed.proj.weight.flatten(1)
+    patches = torch.randn(images * encoder.num_patches, patch.shape[1], dtype=dtype)
+
+    def matmuls() -> None:
+        patches @ patch.T
+        for layer, x in zip(linears, inputs, strict=True):
+            torch.nn.functional.linear(x, layer.weight, layer.bias)
+
+    return matmuls
 
 
 def matmul_peak(dtype: torch.dtype) -> float:

@@ -24,7 +24,7 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from flops import encoder_flops_per_image, matmul_peak  # noqa: E402
+from flops import encoder_flops_per_image, encoder_matmuls, matmul_peak  # noqa: E402
 from hydra import compose, initialize_config_dir  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
 from tensordict import TensorDict  # noqa: E402
@@ -215,6 +215,18 @@ def encoder_floor(cfg: DictConfig) -> float:
     flops = images * encoder_flops_per_image(vit_size(cfg.encoder.name), cfg.scale.image_size)
     bf16 = cfg.autocast and cpu_has_fast_bf16()
     return flops / matmul_peak(torch.bfloat16 if bf16 else torch.float32)
+
+
+def encoder_matmuls_alone(cfg: DictConfig) -> float:
+    """Seconds per iteration of the encoder's own matrix products alone, at the loop's shapes and in its dtype
+    (:func:`flops.encoder_matmuls`): what is left of the encoder with every other op free. The gap to
+    :func:`encoder_floor` is the kernels' efficiency at these shapes, the gap to the encoder's time alone is its
+    other ops (norms, GELU, softmax, casts, the attention's small products)."""
+    mae, _ = mae_from_config(cfg, torch.device("cpu"))
+    extractor = FrozenFeatureExtractor(mae.encoder, autocast=cfg.autocast)
+    matmuls = encoder_matmuls(extractor._inference_encoder(torch.device("cpu")), cfg.scale.num_envs)
+    with torch.no_grad():
+        return time_per_call(matmuls, cfg.scale.horizon)
 
 
 def print_stage_table(

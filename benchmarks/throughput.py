@@ -12,7 +12,9 @@ trains 20 iterations, two repeats. A TTT run shorter than the TTT period K (or n
 its last iteration (``method.ttt.every_k`` = its iterations), and that round's time is counted at the config's K
 (amortised over K iterations), so the figures stand for the loop at the config's K either way.
 
-The table's third column is the encoder's arithmetic floor: its matrix products at this machine's matmul peak.
+The table's third column is the encoder's arithmetic floor: its matrix products at this machine's matmul peak; a line
+under it gives the same matrix products timed alone at the loop's shapes (the rest of the encoder's time alone is its
+other ops).
 Prints ``ttt_steps_per_s_64=`` and ``ttt_steps_per_s_112=`` (targets on 2 cores: >= 1,000 and >= 500), then
 ``ttt_steps_per_s_64_ceiling=``: the rate if each stage took its time measured alone and the encoder its floor (each
 stage alone keeps both cores busy, so they cannot overlap into less) and ``ttt_over_ceiling_64=`` (the loop's share of
@@ -24,7 +26,15 @@ from __future__ import annotations
 
 import argparse
 
-from stages import compose_config, encoder_floor, load_note, print_stage_table, stages_alone, timed_run
+from stages import (
+    compose_config,
+    encoder_floor,
+    encoder_matmuls_alone,
+    load_note,
+    print_stage_table,
+    stages_alone,
+    timed_run,
+)
 
 
 def main() -> None:
@@ -72,6 +82,7 @@ def main() -> None:
     alone = stages_alone(cfg)
     floor = {"encoder": encoder_floor(cfg)}
     print_stage_table("ttt at 64 px", mean, alone, floor)
+    print(f"  of the encoder alone, its matrix products alone (the loop's shapes): {encoder_matmuls_alone(cfg):.3f}")
     # Every stage alone already keeps both cores busy, so the stages cannot overlap into less than their sum; the env's
     # reward and observation work has no separate measurement, so its time in the loop stands in.
     best_iteration = sum({**alone, "env (reward, obs)": mean["env (reward, obs)"], **floor}.values())

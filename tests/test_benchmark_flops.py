@@ -36,3 +36,14 @@ def test_encoder_flops_match_torchs_count_of_the_real_forward(flops, img_size):
 def test_vit_tiny_at_224_px_costs_the_1_3_g_multiply_adds_deit_reports(flops):
     # DeiT-Ti, the same ViT-Tiny, is listed at 1.3 G "FLOPs" that count multiply-adds (1.26 G)
     assert flops.encoder_flops_per_image(vit_size("vit_tiny"), 224) / 2 == pytest.approx(1.26e9, rel=0.02)
+
+
+def test_encoder_matmuls_are_the_forwards_matrix_products_but_attentions(flops):
+    size = vit_size("vit_tiny")
+    encoder = build_encoder("vit_tiny", img_size=64)
+    with torch.no_grad(), FlopCounterMode(display=False) as counter:
+        flops.encoder_matmuls(encoder, images=3)()
+    tokens = (64 // size.patch_size) ** 2 + 1
+    attention = size.depth * 2 * 2 * tokens * tokens * size.embed_dim
+    expected = 3 * (flops.encoder_flops_per_image(size, 64) - attention)
+    assert counter.get_total_flops() == pytest.approx(expected, rel=1e-3)
