@@ -10,22 +10,12 @@ interval. Bad input is one ``error:`` line with exit status 2.
 
 from __future__ import annotations
 
-import os
-from collections.abc import Sequence
-from typing import TYPE_CHECKING
-
 from ttt_mc._cli import hydra_command
-
-if TYPE_CHECKING:
-    from ttt_mc.evaluation.settings import EvaluateSettings
-
-# the scene's own checks (an unknown distractor) raise ValueError: input the user can fix, as a missing file
-USER_ERRORS = (ValueError, FileNotFoundError)
+from ttt_mc.evaluation.evaluate import evaluate
+from ttt_mc.evaluation.settings import USER_ERRORS, EvaluateSettings, evaluation_overrides
 
 
 def evaluate_and_print(settings: EvaluateSettings) -> None:
-    from ttt_mc.evaluation.evaluate import evaluate
-
     summary = evaluate(settings)
     low, high = summary["success_low"], summary["success_high"]
     print(
@@ -36,13 +26,7 @@ def evaluate_and_print(settings: EvaluateSettings) -> None:
     print(f"written: {', '.join(summary['files'])}")
 
 
-def main(argv: Sequence[str] | None = None) -> None:
-    """The command line (``argv``: default ``sys.argv[1:]``); MuJoCo renders headless (EGL) unless told. The
-    command is built here, not on import: its settings' module imports MuJoCo, which must see ``MUJOCO_GL``."""
-    os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is first imported
-    from ttt_mc.evaluation.settings import EvaluateSettings, evaluation_overrides
-
-    hydra_command("evaluate", EvaluateSettings, evaluate_and_print, USER_ERRORS, evaluation_overrides)(argv)
+main = hydra_command("evaluate", EvaluateSettings, evaluate_and_print, USER_ERRORS, evaluation_overrides)
 
 
 if __name__ == "__main__":

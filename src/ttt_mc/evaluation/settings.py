@@ -21,6 +21,9 @@ from ttt_mc.ttt.settings import TTTRoundConfig
 from ttt_mc.typed_config import count
 
 POLICIES = ("trained", "scripted")
+# what an evaluating command reports as one line: the scene's own checks (an unknown distractor or shift value)
+# raise ValueError, input the user can fix as a missing file is
+USER_ERRORS = (ValueError, FileNotFoundError)
 SHORT_FORMS = {"adapt": "adapt.mode", "task": "task.name"}
 
 
