@@ -17,8 +17,10 @@ under it gives the same matrix products timed alone at the loop's shapes (the re
 other ops).
 Prints ``ttt_steps_per_s_64=`` and ``ttt_steps_per_s_112=`` (targets on 2 cores: >= 1,000 and >= 500), then
 ``ttt_steps_per_s_64_ceiling=``: the rate if each stage took its time measured alone and the encoder its floor (each
-stage alone keeps both cores busy, so they cannot overlap into less) and ``ttt_over_ceiling_64=`` (the loop's share of
-that ceiling; goal >= 0.85); the last line is
+stage alone keeps both cores busy, so they cannot overlap into less), ``ttt_over_ceiling_64=`` (the loop's share of
+that ceiling; goal >= 0.85) and ``ttt_over_ceiling_64_kernel_bound=`` (the share the loop would reach with every
+stage at its alone time and the encoder at its matrix products' time alone: the most this CPU's matmul kernels
+allow at the loop's shapes); the last line is
 ``ttt_over_mvp_wall_ratio=<number>`` (target <= 1.15; the original paper reports TTT costing about 3x).
 """
 
@@ -82,7 +84,8 @@ def main() -> None:
     alone = stages_alone(cfg)
     floor = {"encoder": encoder_floor(cfg)}
     print_stage_table("ttt at 64 px", mean, alone, floor)
-    print(f"  of the encoder alone, its matrix products alone (the loop's shapes): {encoder_matmuls_alone(cfg):.3f}")
+    matmuls = encoder_matmuls_alone(cfg)
+    print(f"  of the encoder alone, its matrix products alone (the loop's shapes): {matmuls:.3f}")
     # Every stage alone already keeps both cores busy, so the stages cannot overlap into less than their sum; the env's
     # reward and observation work has no separate measurement, so its time in the loop stands in.
     best_iteration = sum({**alone, "env (reward, obs)": mean["env (reward, obs)"], **floor}.values())
@@ -94,6 +97,9 @@ def main() -> None:
     print(f"ttt_steps_per_s_64={ttt_64:.1f}")
     print(f"ttt_steps_per_s_64_ceiling={ceiling_64:.1f}")
     print(f"ttt_over_ceiling_64={ttt_64 / ceiling_64:.3f}")
+    # the most the loop could reach with this CPU's matmul kernels: every stage at its alone time, the encoder at its
+    # matrix products' time alone (every other op of it free)
+    print(f"ttt_over_ceiling_64_kernel_bound={best_iteration / (best_iteration - floor['encoder'] + matmuls):.3f}")
     print(f"ttt_steps_per_s_112={frames_112 / wall_112:.1f}")
     print(f"ttt_over_mvp_wall_ratio={totals['ttt'][1] / totals['mvp'][1]:.3f}")
 
