@@ -299,6 +299,6 @@ def test_evaluation_builds_its_deployment_adapter_with_the_adapt_blocks_variant(
     variant = adapter.adaptation.variant
     assert (variant.anchor, variant.anchor_weight, variant.reference is not None) == ("weights", 2.0, True)
     assert {name for name, _ in variant.adapted} == {n for n, _ in tiny_mae().encoder.named_parameters() if "norm" in n}
-    bad = typed_settings("evaluate", ["adapt.mode=online", "adapt.anchor=l2"], EvaluateSettings)
+    # a bad variant is refused when the command line is read, named as it spells it
     with pytest.raises(ConfigError, match=r"^adapt.anchor='l2': expected one of none, weights, features$"):
-        deployment_adapter(bad, tiny_mae(), autocast=False)
+        typed_settings("evaluate", ["adapt.mode=online", "adapt.anchor=l2"], EvaluateSettings)
