@@ -4,7 +4,7 @@
 # the one the probe ranks first: docs/probe.md), 3 seeds each: 9 runs of about 85 min alone on 2 cores, one at a
 # time (with scale.threads=1 scale.physics_threads=1 scale.num_workers=1 two at a time), spread over sessions.
 #   python -m ttt_mc -m +experiment=encoder71_reach    # stop it any time; the same command continues it
-#   python -m ttt_mc.report sweep=runs/encoder71_reach out=docs/encoder71_reach.md
+#   python -m ttt_mc.report sweep=docs/results/encoder71_reach out=docs/results/encoder71_reach_report.md  (the finished runs, copied there)
 defaults:
   - override /scale: cpu_long
 
