@@ -19,6 +19,7 @@ from ttt_mc.models import build_mae
 from ttt_mc.probe import collect_probe_frames, fit_ridge, r2_score
 from ttt_mc.probe.__main__ import ProbeConfig, ProbeTTTConfig, adapted_copy, goal_size_line, run
 from ttt_mc.probe.features import encoder_features, pixel_features
+from ttt_mc.probe.ridge import ridge_solutions
 from ttt_mc.typed_config import typed_config
 
 
@@ -38,6 +39,16 @@ def test_ridge_recovers_a_planted_linear_signal_and_not_noise():
     on_noise = fit_ridge(x[fit], noise[fit], x[val], noise[val])
     assert (r2_score(on_noise.predict(x[test]), noise[test]) < 0.05).all()
     assert on_noise.alpha > probe.alpha  # validation asks for a stronger penalty when there is nothing to find
+
+
+@pytest.mark.parametrize("dim", [12, 90])  # fewer features than samples (primal form), more (dual form)
+def test_ridge_solutions_equal_the_direct_solve(dim):
+    x, y, _ = planted(40, dim=dim)
+    for probe in ridge_solutions(x, y, [1e-2, 1.0]):
+        z = (x.double() - probe.mean) / probe.std
+        penalty = probe.alpha * len(x) * torch.eye(dim, dtype=torch.float64)
+        direct = torch.linalg.solve(z.T @ z + penalty, z.T @ (y.double() - probe.bias))
+        assert torch.allclose(probe.weight, direct, atol=1e-8)
 
 
 def test_r2_score_and_ridge_input_errors():

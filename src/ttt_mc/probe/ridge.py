@@ -1,7 +1,10 @@
 """Closed-form ridge regression with the penalty chosen on a validation split, and per-column R^2.
 
 Features are standardised with the fitting set's mean and standard deviation and targets centred, so the
-intercept is not penalised. One eigendecomposition of X^T X serves every candidate penalty.
+intercept is not penalised. One eigendecomposition serves every candidate penalty: of X^T X (features x features)
+when there are fewer features than samples, else of X X^T (samples x samples), the dual form, which gives the same
+solution; the patch grid at 112 px has 49 x 192 = 9,408 features for about 1,500 frames, where the primal
+eigendecomposition alone takes tens of minutes on one core.
 """
 
 from __future__ import annotations
@@ -38,17 +41,21 @@ class RidgeProbe:
         return ((features.double() - self.mean) / self.std) @ self.weight + self.bias
 
 
-def _solutions(x: torch.Tensor, y: torch.Tensor, alphas: Sequence[float]) -> list[RidgeProbe]:
+def ridge_solutions(x: torch.Tensor, y: torch.Tensor, alphas: Sequence[float]) -> list[RidgeProbe]:
     """Ridge solutions of standardised ``x`` -> centred ``y`` for each penalty, via one eigendecomposition."""
     x, y = x.double(), y.double()
     mean, std = x.mean(0), x.std(0).clamp_min(STD_FLOOR)
     z = (x - mean) / std
     bias = y.mean(0)
-    eigvals, eigvecs = torch.linalg.eigh(z.T @ z)
-    projected = eigvecs.T @ (z.T @ (y - bias))
+    centred = y - bias
+    dual = z.shape[1] > z.shape[0]
+    eigvals, eigvecs = torch.linalg.eigh(z @ z.T if dual else z.T @ z)
+    projected = eigvecs.T @ (centred if dual else z.T @ centred)
     probes = []
     for alpha in alphas:
-        weight = eigvecs @ (projected / (eigvals + alpha * len(x)).unsqueeze(1))
+        # primal: w = (Z^T Z + l I)^-1 Z^T y; dual: w = Z^T (Z Z^T + l I)^-1 y, the same vector
+        coefficients = eigvecs @ (projected / (eigvals + alpha * len(x)).unsqueeze(1))
+        weight = z.T @ coefficients if dual else coefficients
         probes.append(RidgeProbe(mean, std, weight, bias, alpha))
     return probes
 
@@ -65,6 +72,6 @@ def fit_ridge(
         raise ValueError(f"ridge needs at least 2 fitting and 2 validation samples, got {len(x_fit)}, {len(x_val)}")
     if y_fit.ndim != 2 or y_val.ndim != 2:
         raise ValueError(f"targets must be (N, K), got {tuple(y_fit.shape)} and {tuple(y_val.shape)}")
-    scores = [r2_score(p.predict(x_val), y_val).mean().item() for p in _solutions(x_fit, y_fit, alphas)]
+    scores = [r2_score(p.predict(x_val), y_val).mean().item() for p in ridge_solutions(x_fit, y_fit, alphas)]
     best = alphas[max(range(len(alphas)), key=scores.__getitem__)]
-    return _solutions(torch.cat([x_fit, x_val]), torch.cat([y_fit, y_val]), [best])[0]
+    return ridge_solutions(torch.cat([x_fit, x_val]), torch.cat([y_fit, y_val]), [best])[0]
