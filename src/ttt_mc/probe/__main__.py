@@ -4,7 +4,8 @@ Held-out wrist frames (``probe/frames.py``) are encoded by three encoders: the p
 (``encoder.checkpoint``), a randomly initialised one, and the packaged one after ``ttt.rounds`` rounds of
 the training loop's ``TTTHook`` on the fitting frames. The other ``ttt.*`` keys are the hook's settings, named as
 ``method.ttt``'s (``steps``, ``optimizer``, ``mask_ratio``, ``trainable``, ``anchor``, ...): one probe command
-measures one TTT variant. For the cls token, the mean of the patch tokens and
+measures one TTT variant. ``run=RUN_FOLDER`` adds the encoder a training run ended with: for ``method=ttt``, what
+the training loop's own TTT rounds did to the packaged encoder. For the cls token, the mean of the patch tokens and
 all patch tokens side by side (``patch_grid``), ridge regressions (penalty chosen on a validation split of
 the fitting frames, by env) predict whether the goal is in view, its image position (u, v; fitted and
 scored on frames where it is in view) and the task part of the oracle state. Scores are R^2 on frames of
@@ -16,14 +17,17 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
+from pathlib import Path
 
 import torch
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from ttt_mc._cli import hydra_command
+from ttt_mc.assembly.run_dir import RunDir
 from ttt_mc.envs import make_env
 from ttt_mc.envs.task_config import TaskConfig
+from ttt_mc.errors import UserError
 from ttt_mc.models import MaskedAutoencoderViT, build_mae
 from ttt_mc.models.encoder_config import EncoderConfig
 from ttt_mc.models.mae import SIZES
@@ -71,6 +75,7 @@ class ProbeConfig:
     threads: int | None = count()
     pixel_grid: int = count()
     ttt: ProbeTTTConfig
+    run: str | None = None
 
 
 @dataclass
@@ -162,12 +167,42 @@ def adapted_copy(
     return adapted, TTTTrace(losses[0], losses[-1], weight_change(mae.encoder, adapted.encoder))
 
 
+POSITION_EMBEDDINGS = ("pos_embed", "decoder_pos_embed")  # fixed sin-cos, made for the probe's image size
+
+
+def run_weights(folder: str) -> tuple[dict[str, torch.Tensor], str]:
+    """The MAE weights a training run ended with (its checkpoint's), and the row's name; read before any frame is
+    collected, so that a wrong folder fails at once."""
+    state = RunDir(folder).load_checkpoint()
+    if state.get("mae") is None:
+        raise UserError(f"run={folder}: its checkpoint holds no encoder (an oracle run); expected a pixel run")
+    return state["mae"], f"run {Path(folder).name}, iteration {state['iteration']}"
+
+
+def with_weights(packaged: MaskedAutoencoderViT, weights: dict[str, torch.Tensor], folder: str) -> MaskedAutoencoderViT:
+    """A copy of ``packaged`` holding ``weights`` but its own position embeddings: they are fixed (no step changes
+    them) and made for the probe's image size, which may differ from the run's."""
+    adapted = copy.deepcopy(packaged)
+    try:
+        missing, unexpected = adapted.load_state_dict(
+            {k: v for k, v in weights.items() if k not in POSITION_EMBEDDINGS}, strict=False
+        )
+    except RuntimeError as error:  # another encoder size
+        raise UserError(f"run={folder}: its encoder does not fit {type(packaged).__name__}: {error}") from None
+    if sorted(key.removeprefix("encoder.") for key in missing) != sorted(POSITION_EMBEDDINGS) or unexpected:
+        mismatch = f"missing {missing}, unexpected {unexpected}"
+        raise UserError(f"run={folder}: its encoder's weights do not match ({mismatch})")
+    return adapted
+
+
 def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
-    """Collect frames, build the encoders (packaged, random, packaged after TTT where ``ttt.rounds`` > 0), probe
+    """Collect frames, build the encoders (packaged, random, packaged after TTT where ``ttt.rounds`` > 0, the run's
+    where ``run`` is set), probe
     each feature and the raw pixels; print and return the table. Callable without Hydra:
     ``run(typed_config(ProbeConfig, composed))``."""
     if cfg.threads is not None:
         torch.set_num_threads(int(cfg.threads))
+    trained = None if cfg.run is None else run_weights(cfg.run)
     fitting = frames_for(cfg, cfg.frames, seed=cfg.seed + 1)
     is_val = fitting.env_index >= round(cfg.num_envs * (1 - VALIDATION_ENV_FRACTION))
     frames = {
@@ -183,6 +218,9 @@ def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
     encoders = {f"{enc.checkpoint}": packaged, "random init": random_init}
     if trace is not None:  # ttt.rounds=0: no TTT row
         encoders[f"{enc.checkpoint} + {cfg.ttt.rounds} TTT rounds"] = adapted
+    if trained is not None:
+        weights, name = trained
+        encoders[name] = with_weights(packaged, weights, cfg.run)
     table = {}
     for name, mae in encoders.items():
         feats = {split: encoder_features(mae.encoder, f.pixels, autocast=cfg.autocast) for split, f in frames.items()}
