@@ -18,8 +18,8 @@ LAYERS = (
     {"errors", "_io", "_paths", "_openmp", "_launcher", "_cli", "devices", "typed_config"},
     {"envs", "models"},
     {"ttt", "pretrain"},
-    {"probe", "rollout", "assembly"},
-    {"training", "evaluation"},
+    {"rollout", "assembly"},
+    {"training", "evaluation", "probe"},
     {"experiments"},
     {"__init__", "__main__", "evaluate", "collect", "report", "shift_suite"},
 )

@@ -9,10 +9,9 @@ checks it):
   ``envs`` (MuJoCo PixMC tasks)  and  ``models`` (ViT, MAE, policy modules): they know nothing of each other
   ``ttt`` (test-time training of the encoder) and ``pretrain`` (MAE pre-training): they use ``models``
   ``rollout`` (episodes of a policy, counted fairly), ``assembly`` (a run's typed config, memory estimate and run
-  folder, the builders, and the config mapped onto them),
-  ``probe`` (linear probes of encoder features)
-  ``training`` (the PPO loop) and ``evaluation`` (the evaluate command): they share ``rollout`` and ``assembly``
-  and never import each other
+  folder, the builders, and the config mapped onto them)
+  ``training`` (the PPO loop), ``evaluation`` (the evaluate command) and ``probe`` (linear probes of encoder
+  features, of a run's too): they share ``rollout`` and ``assembly`` and never import each other
   ``experiments`` (grids, the shift suite, tidy results, the report), then the command modules
   (``__main__``, ``evaluate``, ``collect``, ``report``, ``shift_suite``)
 

@@ -26,8 +26,8 @@ import numpy as np
 from ttt_mc._io import atomic_write_bytes
 from ttt_mc.experiments.collect import no_runs_found, tidy_rows
 from ttt_mc.experiments.stats import iqm, stratified_bootstrap_ci
+from ttt_mc.training.summary import method_rank
 
-METHOD_ORDER = ("oracle", "mvp", "ttt")
 COLORS = {"oracle": "tab:gray", "mvp": "tab:blue", "ttt": "tab:red"}
 LR_COLORS = ("tab:red", "tab:orange", "tab:purple", "tab:brown", "tab:pink")
 ROTATE_TICKS_ABOVE = 6  # categories in a bar panel beyond which their labels are turned
@@ -150,7 +150,7 @@ def method_labels(runs: list[Run]) -> dict[str, str]:
 
 def _order(label: str) -> tuple[int, str]:
     method = label.split(" ")[0]
-    return (METHOD_ORDER.index(method) if method in METHOD_ORDER else len(METHOD_ORDER), label)
+    return (method_rank(method), label)
 
 
 def label_colors(labels: Iterable[str]) -> dict[str, str]:

@@ -36,6 +36,11 @@ class CommittedFigure:
     differs: str = ""
 
 
+def method_rank(method: str) -> int:
+    """Where ``method`` goes in a table or legend: oracle, mvp, ttt, then the variants (``ttt_adam_anchor``, ...)."""
+    return METHOD_ORDER.index(method) if method in METHOD_ORDER else len(METHOD_ORDER)
+
+
 @cache
 def all_committed_figures() -> tuple[CommittedFigure, ...]:
     """Every entry of ``FIGURES_FILE``."""
@@ -45,7 +50,7 @@ def all_committed_figures() -> tuple[CommittedFigure, ...]:
 def committed_figures(task: str, preset: str, frames: int) -> list[CommittedFigure]:
     """The committed figures for ``task`` at ``scale=preset`` after exactly ``frames`` env steps, oracle first."""
     found = [f for f in all_committed_figures() if (f.task, f.preset, f.frames) == (task, preset, frames)]
-    return sorted(found, key=lambda figure: METHOD_ORDER.index(figure.method))
+    return sorted(found, key=lambda figure: (method_rank(figure.method), figure.method))
 
 
 def _figure_line(figure: CommittedFigure) -> str:
