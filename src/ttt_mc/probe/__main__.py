@@ -1,6 +1,6 @@
 """``python -m ttt_mc.probe task=franka_reach``: what frozen encoder features tell a linear read-out.
 
-Held-out wrist frames (``probe/frames.py``) are encoded by three encoders: the packaged one
+Held-out wrist frames (``probe/frames.py``) are encoded by three or four encoders: the packaged one
 (``encoder.checkpoint``), a randomly initialised one, and the packaged one after ``ttt.rounds`` rounds of
 the training loop's ``TTTHook`` on the fitting frames. The other ``ttt.*`` keys are the hook's settings, named as
 ``method.ttt``'s (``steps``, ``optimizer``, ``mask_ratio``, ``trainable``, ``anchor``, ...): one probe command
@@ -197,9 +197,8 @@ def with_weights(packaged: MaskedAutoencoderViT, weights: dict[str, torch.Tensor
 
 def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
     """Collect frames, build the encoders (packaged, random, packaged after TTT where ``ttt.rounds`` > 0, the run's
-    where ``run`` is set), probe
-    each feature and the raw pixels; print and return the table. Callable without Hydra:
-    ``run(typed_config(ProbeConfig, composed))``."""
+    where ``run`` is set), probe each feature and the raw pixels; print and return the table. Callable without
+    Hydra: ``run(typed_config(ProbeConfig, composed))``."""
     if cfg.threads is not None:
         torch.set_num_threads(int(cfg.threads))
     trained = None if cfg.run is None else run_weights(cfg.run)
