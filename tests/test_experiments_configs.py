@@ -31,6 +31,7 @@ def expand(experiment: str, *overrides: str) -> tuple[object, list[list[str]]]:
         ("paper_ttt_lr", 4 * 3 * 3, "paper", {"task", "method", "method.ttt.lr", "seed"}),
         ("cpu_reach", 2 * 3, "cpu_long", {"task", "method", "seed"}),
         ("encoder71_reach", 3 * 3, "cpu_long", {"task", "method", "seed"}),
+        ("encoder71_reach_4m", 1, "cpu_long", {"task", "method", "seed"}),
     ],
 )
 def test_experiment_expands_to_its_grid(experiment, runs, scale, swept):
@@ -45,6 +46,14 @@ def test_experiment_expands_to_its_grid(experiment, runs, scale, swept):
         for job in (jobs[0], jobs[-1]):  # every swept key is one the config has (composing checks it)
             job_cfg = compose("config", [f"+experiment={experiment}", *job])
             assert job_cfg.scale.name == scale
+
+
+def test_the_4m_run_takes_pixmcs_reach_budget_in_env_steps():
+    with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
+        run = compose("config", ["+experiment=encoder71_reach_4m", "task=franka_reach"])
+        paper = compose("config", ["scale=paper", "task=franka_reach"])
+    assert run.scale.iterations * run.scale.num_envs * run.scale.horizon == 4_096_000
+    assert paper.task.iterations * paper.scale.num_envs * paper.scale.horizon == 4_096_000
 
 
 def test_cpu_reach_scale_field_and_command_line_overrides():
