@@ -68,3 +68,21 @@ def tiny_reach_run() -> list[str]:
         "ppo.minibatches=2",
         "progress=false",
     ]
+
+
+@pytest.fixture(scope="session")
+def train_tiny_reach(tiny_reach_run):
+    """``train_tiny_reach(folder, "method=ttt", ...)``: trains the one-iteration FrankaReach run of
+    :func:`tiny_reach_run` (with more overrides) into ``folder`` and returns the folder."""
+    from hydra import compose, initialize_config_dir
+
+    from ttt_mc._paths import config_dir
+    from ttt_mc.assembly.config import validate_config
+    from ttt_mc.training import train
+
+    def trained(folder, *overrides):
+        with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
+            train(validate_config(compose("config", overrides=[*tiny_reach_run, *overrides])), folder)
+        return folder
+
+    return trained

@@ -9,17 +9,13 @@ import subprocess
 import sys
 
 import pytest
-from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 from PIL import Image
 
-from ttt_mc._paths import config_dir
-from ttt_mc.assembly.config import validate_config
 from ttt_mc.envs import make_env
 from ttt_mc.envs.scripted import run_scripted_episode
 from ttt_mc.evaluate import main as evaluate_main
 from ttt_mc.evaluation.evaluate import set_scene_options
-from ttt_mc.training import train
 
 QUICK = ["episodes=3", "num_envs=2", "task.env.episode_length=6", "gif.size=48"]
 
@@ -34,11 +30,8 @@ def main(argv: list[str]) -> int:
 
 
 @pytest.fixture(scope="module")
-def trained_run(tmp_path_factory, tiny_reach_run):
-    run = tmp_path_factory.mktemp("run")
-    with initialize_config_dir(str(config_dir()), version_base=None):
-        train(validate_config(compose("config", overrides=["method=ttt", *tiny_reach_run])), run)
-    return run
+def trained_run(tmp_path_factory, train_tiny_reach):
+    return train_tiny_reach(tmp_path_factory.mktemp("run"), "method=ttt")
 
 
 def test_trained_run_writes_csv_summary_and_gif(trained_run, capsys):

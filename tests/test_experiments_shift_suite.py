@@ -6,19 +6,15 @@ import json
 import shutil
 
 import pytest
-from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from ttt_mc._cli import typed_settings
-from ttt_mc._paths import config_dir
-from ttt_mc.assembly.config import validate_config
 from ttt_mc.envs.shifts import SHIFT_VALUES, TABLE_SHIFT_VALUES
 from ttt_mc.evaluation.settings import EvaluateSettings, EvaluationError, evaluation_overrides
 from ttt_mc.experiments.collect import collect
 from ttt_mc.experiments.report import write_report
 from ttt_mc.experiments.shift_suite import finished_runs, run_suite, suite_jobs
 from ttt_mc.shift_suite import main as suite_main
-from ttt_mc.training import train
 
 QUICK = ["episodes=2", "num_envs=2", "task.env.episode_length=4", "gif.enabled=false"]
 
@@ -41,12 +37,10 @@ REACH_SUITE_FIRST = 1 + len(SHIFT_VALUES) + len(TABLE_SHIFT_VALUES) + 2  # plain
 
 
 @pytest.fixture(scope="module")
-def sweep(tmp_path_factory, tiny_reach_run):
+def sweep(tmp_path_factory, train_tiny_reach):
     root = tmp_path_factory.mktemp("sweep")
-    with initialize_config_dir(str(config_dir()), version_base=None):
-        for method, seed in (("mvp", 1), ("oracle", 0)):
-            overrides = [f"method={method}", f"seed={seed}", *tiny_reach_run]
-            train(validate_config(compose("config", overrides=overrides)), root / f"method={method}")
+    for method, seed in (("mvp", 1), ("oracle", 0)):
+        train_tiny_reach(root / f"method={method}", f"method={method}", f"seed={seed}")
     shutil.copytree(root / "method=mvp", root / "unfinished")  # its checkpoint is at iteration 1 of 3
     config = OmegaConf.load(root / "unfinished" / "config.yaml")
     config.scale.iterations = 3

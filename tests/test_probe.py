@@ -11,7 +11,6 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from ttt_mc._paths import config_dir
-from ttt_mc.assembly.config import validate_config
 from ttt_mc.envs import make_env
 from ttt_mc.envs.camera import project_to_image, projected_diameter
 from ttt_mc.envs.sim import load_render_state
@@ -30,7 +29,6 @@ from ttt_mc.probe.__main__ import (
 )
 from ttt_mc.probe.features import FEATURES, encoder_features, pixel_features
 from ttt_mc.probe.ridge import ridge_solutions
-from ttt_mc.training import train
 from ttt_mc.typed_config import typed_config
 
 
@@ -254,14 +252,8 @@ def test_the_probes_ttt_copy_adapts_as_the_variant_says_and_leaves_the_packaged_
 PROBE_QUICK = ["image_size=32", "num_envs=8", "frames=128", "test_frames=64", "episode_length=40", "every=2"]
 
 
-def trained(folder, tiny_reach_run, *overrides):
-    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        train(validate_config(compose("config", overrides=[*tiny_reach_run, *overrides])), folder)
-    return str(folder)
-
-
-def test_a_run_with_a_frozen_encoder_probes_as_the_packaged_one(tmp_path, tiny_reach_run):
-    folder = trained(tmp_path, tiny_reach_run, "method=mvp")
+def test_a_run_with_a_frozen_encoder_probes_as_the_packaged_one(tmp_path, train_tiny_reach):
+    folder = str(train_tiny_reach(tmp_path, "method=mvp"))
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
         cfg = compose("probe", overrides=[*PROBE_QUICK, "ttt.rounds=0", f"run={folder}"])
     table = run(typed_config(ProbeConfig, cfg))
@@ -271,8 +263,8 @@ def test_a_run_with_a_frozen_encoder_probes_as_the_packaged_one(tmp_path, tiny_r
     assert np.array_equal(scores[row], scores["builtin"], equal_nan=True)  # u, v: NaN where the goal is rarely in view
 
 
-def test_the_probe_takes_the_weights_a_runs_ttt_left_at_the_probes_own_image_size(tmp_path, tiny_reach_run):
-    folder = trained(tmp_path, tiny_reach_run, "method=ttt", "method.ttt.every_k=1")  # one round, at iteration 1
+def test_the_probe_takes_the_weights_a_runs_ttt_left_at_the_probes_own_image_size(tmp_path, train_tiny_reach):
+    folder = str(train_tiny_reach(tmp_path, "method=ttt", "method.ttt.every_k=1"))  # one round, at iteration 1
     weights, name = run_weights(folder)
     assert name == f"run {tmp_path.name}, iteration 1"
     packaged = build_mae("vit_tiny", "builtin", img_size=64)  # the run's frames were 32 px
@@ -283,7 +275,7 @@ def test_the_probe_takes_the_weights_a_runs_ttt_left_at_the_probes_own_image_siz
     assert not torch.equal(adapted["blocks.0.attn.qkv.weight"], packaged.state_dict()["blocks.0.attn.qkv.weight"])
 
 
-def test_the_probe_refuses_a_run_without_an_encoder(tmp_path, tiny_reach_run):
-    folder = trained(tmp_path, tiny_reach_run, "method=oracle")
+def test_the_probe_refuses_a_run_without_an_encoder(tmp_path, train_tiny_reach):
+    folder = str(train_tiny_reach(tmp_path, "method=oracle"))
     with pytest.raises(UserError, match=rf"^run={folder}: its checkpoint holds no encoder \(an oracle run\)"):
         run_weights(folder)
