@@ -87,3 +87,11 @@ def test_the_next_commands_of_a_grid_run_are_quoted_so_they_run_as_printed():
     assert arguments == [f"run='{grid_run}'"]
     assert OverridesParser.create().parse_override(arguments[0]).value() == str(grid_run)
     assert f"python -m ttt_mc.report sweep={grid_run.parent} out={grid_run.parent / 'report.md'}" in "\n".join(lines)
+
+
+def test_committed_figures_line_up_when_a_variant_has_a_longer_name():
+    cfg = OmegaConf.create({"task": {"name": "franka_reach"}, "method": {"name": "ttt"}, "scale": {"name": "cpu_long"}})
+    rows = [{"frames": 1638400, "success_rate": 0.7, "episode_return": 150.0, "fps": 300.0, "episodes": 200}]
+    lines = [line for line in run_summary(rows, cfg, "runs/x") if "% success, return" in line and "reached" not in line]
+    assert [line.split()[0] for line in lines] == ["oracle", "mvp", "ttt", "ttt_adam_anchor"]
+    assert len({line.index("% success") for line in lines}) == 1

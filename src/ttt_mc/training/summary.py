@@ -53,10 +53,10 @@ def committed_figures(task: str, preset: str, frames: int) -> list[CommittedFigu
     return sorted(found, key=lambda figure: (method_rank(figure.method), figure.method))
 
 
-def _figure_line(figure: CommittedFigure) -> str:
+def _figure_line(figure: CommittedFigure, width: int) -> str:
     differs = f" ({figure.differs})" if figure.differs else ""
     return (
-        f"  {figure.method:<6} {100 * figure.success_rate:5.1f} % success, return {figure.episode_return:6.1f}"
+        f"  {figure.method:<{width}} {100 * figure.success_rate:5.1f} % success, return {figure.episode_return:6.1f}"
         f"  docs/results/{figure.source}{differs}"
     )
 
@@ -84,7 +84,8 @@ def run_summary(rows: Sequence[Mapping], cfg: DictConfig, run_dir: str | Path) -
         lines.append(
             f"what to expect: committed runs at this budget ({task}, scale={preset}, {frames:,} steps, seed 0)"
         )
-        lines += [_figure_line(figure) for figure in figures]
+        width = max(6, *(len(figure.method) for figure in figures))  # "oracle", or a variant's longer name
+        lines += [_figure_line(figure, width) for figure in figures]
     else:
         lines.append(
             f"what to expect: no committed run of {task} at scale={preset} with {frames:,} steps to compare with"
