@@ -484,8 +484,10 @@ class Report:
         """One column per task: bars of success above bars of mean return (where low success rates hide what a
         shift does, the return shows it), keyed (task, category, label, adapt)."""
         widest = max(len({key[1] for key in success if key[0] == task}) for task in tasks)
+        bars = max(len({key[2:] for key in success if key[0] == task}) for task in tasks)  # per category
         rotated = widest > ROTATE_TICKS_ABOVE  # long shift labels: turned, with room below the return panels
-        fig, axes = _figure(2 * len(tasks), width=max(5.0, 0.55 * widest), height=3.6 if rotated else 2.8, rows=2)
+        width = max(5.0, 0.55 * widest, 0.13 * widest * bars + 2.5)  # about 0.13 in a bar, the legend beside
+        fig, axes = _figure(2 * len(tasks), width=width, height=3.6 if rotated else 2.8, rows=2)
         for column, task in enumerate(tasks):
             cells = [key[1:] for key in success if key[0] == task]
             categories = sorted({value for value, _, _ in cells}, key=lambda c: (c != "none", c))
@@ -500,7 +502,9 @@ class Report:
                     ax.tick_params(axis="x", labelbottom=False)
                 else:
                     ax.set(xlabel=field)
-                    ax.tick_params(axis="x", labelrotation=60 if rotated else 0)
+                    if rotated:  # each turned label ends under its own group
+                        for tick in ax.get_xticklabels():
+                            tick.set(rotation=40, ha="right", rotation_mode="anchor")
         return fig
 
     def _bars(
