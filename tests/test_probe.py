@@ -22,7 +22,9 @@ from ttt_mc.probe.__main__ import (
     ProbeConfig,
     ProbeTTTConfig,
     adapted_copy,
+    frames_for,
     goal_size_line,
+    print_table,
     run,
     run_weights,
     with_weights,
@@ -144,6 +146,26 @@ def test_probe_frames_say_where_the_green_goal_is():
     line = goal_size_line(frames, image_size=32, patch_size=16)
     expected = f"goal's projected diameter where in view: median {median:.1f} px = {median / 16:.2f} patches"
     assert line.startswith(expected)
+
+
+def probe_config(*overrides: str) -> ProbeConfig:
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        cfg = compose("probe", overrides=["image_size=32", "num_envs=4", "episode_length=40", "every=2", *overrides])
+    return typed_config(ProbeConfig, cfg)
+
+
+def test_the_probe_collects_its_frames_in_the_tasks_shifted_scene(capsys):
+    plain = frames_for(probe_config(), 32, seed=3)
+    dim = probe_config("+task.env.lighting=dim")
+    shifted = frames_for(dim, 32, seed=3)
+    assert torch.equal(shifted.goal_uv, plain.goal_uv)  # the same episodes, only the light differs
+    assert shifted.pixels.float().mean() < 0.8 * plain.pixels.float().mean()
+    print_table({}, shifted, dim)
+    assert capsys.readouterr().out.startswith("franka_reach (lighting=dim), 32 px: 32 test frames")
+    with pytest.raises(UserError, match=r"task.env.episode_length=20: the probe's episodes are set by episode_length"):
+        frames_for(probe_config("task.env.episode_length=20"), 32, seed=3)
+    with pytest.raises(UserError, match=r"task.env: unknown lighting 'purple'; valid values: \['bright', 'dim'"):
+        run(probe_config("+task.env.lighting=purple"))
 
 
 def test_pixel_features_average_each_channel_over_the_grid():

@@ -10,7 +10,9 @@ all patch tokens side by side (``patch_grid``), ridge regressions (penalty chose
 the fitting frames, by env) predict whether the goal is in view, its image position (u, v; fitted and
 scored on frames where it is in view) and the task part of the oracle state. Scores are R^2 on frames of
 other episodes (another env seed). A last row probes the raw pixels, averaged over a ``pixel_grid`` x
-``pixel_grid`` grid: what a linear read-out finds with no encoder at all.
+``pixel_grid`` grid: what a linear read-out finds with no encoder at all. Scene overrides of the task
+(``+task.env.lighting=dim``) apply to every frame, those the TTT rounds adapt on included: what the features keep of
+the goal under a test-time shift, and whether TTT on the shifted frames gives it back.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from ttt_mc._cli import hydra_command
 from ttt_mc.assembly.run_dir import RunDir
 from ttt_mc.envs import make_env
+from ttt_mc.envs.factory import task_with_options
 from ttt_mc.envs.task_config import TaskConfig
 from ttt_mc.errors import UserError
 from ttt_mc.models import MaskedAutoencoderViT, build_mae
@@ -89,9 +92,30 @@ class ProbeScores:
     task_state_r2: float
 
 
+def scene_options(cfg: ProbeConfig) -> dict:
+    """The task's scene overrides (``+task.env.lighting=dim``, ...) for every frame the probe collects: the probe's
+    own ``episode_length`` sets the episodes, so the task's may not."""
+    options = dict(cfg.task.env)
+    if options.pop("episode_length", None) is not None:
+        raise UserError(
+            f"task.env.episode_length={cfg.task.env['episode_length']!r}: the probe's episodes are set by "
+            "episode_length (conf/probe.yaml); expected scene options only (+task.env.lighting=dim, ...)"
+        )
+    try:
+        task_with_options(cfg.task.name, options)
+    except ValueError as error:  # an option the task lacks, a value the option lacks
+        raise UserError(f"task.env: {error}") from None
+    return options
+
+
 def frames_for(cfg: ProbeConfig, frame_count: int, seed: int) -> ProbeFrames:
     env = make_env(
-        cfg.task.name, num_envs=cfg.num_envs, image_size=cfg.image_size, seed=seed, episode_length=cfg.episode_length
+        cfg.task.name,
+        num_envs=cfg.num_envs,
+        image_size=cfg.image_size,
+        seed=seed,
+        episode_length=cfg.episode_length,
+        **scene_options(cfg),
     )
     try:
         return collect_probe_frames(env, frame_count, cfg.scripted_prob, cfg.every, seed=seed)
@@ -201,6 +225,7 @@ def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
     Hydra: ``run(typed_config(ProbeConfig, composed))``."""
     if cfg.threads is not None:
         torch.set_num_threads(int(cfg.threads))
+    scene_options(cfg)  # a wrong scene fails before any work
     trained = None if cfg.run is None else run_weights(cfg.run)
     fitting = frames_for(cfg, cfg.frames, seed=cfg.seed + 1)
     is_val = fitting.env_index >= round(cfg.num_envs * (1 - VALIDATION_ENV_FRACTION))
@@ -251,9 +276,10 @@ def goal_size_line(frames: ProbeFrames, image_size: int, patch_size: int) -> str
 
 def print_table(table: dict[tuple[str, str], ProbeScores], test: ProbeFrames, cfg: ProbeConfig) -> None:
     share = test.in_view.mean().item()
+    scene = ", ".join(f"{key}={value}" for key, value in scene_options(cfg).items())
     print(
-        f"{cfg.task.name}, {cfg.image_size} px: {len(test)} test frames, goal in view in {share:.0%} "
-        f"(majority-class accuracy {max(share, 1 - share):.2f}); R^2 on the test frames"
+        f"{cfg.task.name}{f' ({scene})' * bool(scene)}, {cfg.image_size} px: {len(test)} test frames, "
+        f"goal in view in {share:.0%} (majority-class accuracy {max(share, 1 - share):.2f}); R^2 on the test frames"
     )
     print(goal_size_line(test, cfg.image_size, SIZES[cfg.encoder.name].patch_size))
     print("| encoder | feature | in view: accuracy | in view: R^2 | goal u: R^2 | goal v: R^2 | task state: R^2 |")
