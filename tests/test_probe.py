@@ -168,6 +168,26 @@ def test_the_probe_collects_its_frames_in_the_tasks_shifted_scene(capsys):
         run(probe_config("+task.env.lighting=purple"))
 
 
+TINY_RUN = ["frames=128", "test_frames=64", "ttt.rounds=1", "ttt.steps=1", "ttt.batch_size=8"]
+
+
+def test_a_transfer_to_the_plain_scene_scores_as_the_plain_probe_and_a_shift_adds_its_rows(capsys):
+    plain = run(probe_config(*TINY_RUN, "+transfer.lighting=null"))
+    for name in ("builtin", "random init"):
+        for feature in FEATURES:  # the same frames, encoder and read-out: the same scores
+            np.testing.assert_equal(
+                dataclasses.astuple(plain[f"transfer: {name}", feature]), dataclasses.astuple(plain[name, feature])
+            )
+    capsys.readouterr()
+    shifted = run(probe_config(*TINY_RUN, "+transfer.lighting=dim"))
+    out = capsys.readouterr().out
+    assert "franka_reach (lighting=dim), 32 px: 64 test frames" in out and "read-outs fitted on the plain scene" in out
+    assert ("transfer: builtin + 1 TTT rounds on the shifted frames", "cls") in shifted
+    assert shifted["transfer: builtin", "cls"] != shifted["builtin", "cls"]  # the dim frames read otherwise
+    with pytest.raises(UserError, match=r"task.env \+ transfer: unknown lighting 'purple'"):
+        run(probe_config(*TINY_RUN, "+transfer.lighting=purple"))
+
+
 def test_pixel_features_average_each_channel_over_the_grid():
     frames = torch.zeros(2, 3, 32, 32, dtype=torch.uint8)
     frames[1, 1, 0:4, 8:16] = 255  # green, the top-right half of grid cell (0, 1) at grid 4 (8 x 8 cells)

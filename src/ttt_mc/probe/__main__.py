@@ -20,6 +20,7 @@ from __future__ import annotations
 import copy
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import torch
 from tensordict import TensorDict
@@ -39,7 +40,7 @@ from ttt_mc.probe.frames import ProbeFrames, collect_probe_frames
 from ttt_mc.probe.ridge import RidgeProbe, fit_ridge, r2_score
 from ttt_mc.ttt import TTTHook
 from ttt_mc.ttt.settings import TTTRoundConfig
-from ttt_mc.typed_config import MAX_COUNT, count, setting, unit_interval
+from ttt_mc.typed_config import MAX_COUNT, count, rule_of, setting, unit_interval
 
 VALIDATION_ENV_FRACTION = 0.25  # the last quarter of the fitting envs choose the ridge penalty
 MIN_FRAMES = 8  # fewer selected frames than this in a split: no score
@@ -79,6 +80,7 @@ class ProbeConfig:
     pixel_grid: int = count()
     ttt: ProbeTTTConfig
     run: str | None = None
+    transfer: dict[str, Any] = rule_of(TaskConfig, "env", default_factory=dict)
 
 
 @dataclass
@@ -92,30 +94,35 @@ class ProbeScores:
     task_state_r2: float
 
 
-def scene_options(cfg: ProbeConfig) -> dict:
-    """The task's scene overrides (``+task.env.lighting=dim``, ...) for every frame the probe collects: the probe's
-    own ``episode_length`` sets the episodes, so the task's may not."""
-    options = dict(cfg.task.env)
-    if options.pop("episode_length", None) is not None:
-        raise UserError(
-            f"task.env.episode_length={cfg.task.env['episode_length']!r}: the probe's episodes are set by "
-            "episode_length (conf/probe.yaml); expected scene options only (+task.env.lighting=dim, ...)"
-        )
+def scene_options(cfg: ProbeConfig, shifted: bool = False) -> dict:
+    """The task's scene overrides (``+task.env.lighting=dim``, ...) for every frame the probe collects, with
+    ``transfer``'s on top where ``shifted``; the probe's own ``episode_length`` sets the episodes, so no scene may."""
+    sources = {"task.env": cfg.task.env, **({"transfer": cfg.transfer} if shifted and cfg.transfer else {})}
+    options = {}
+    for name, scene in sources.items():
+        scene = dict(scene)
+        if (length := scene.pop("episode_length", None)) is not None:
+            raise UserError(
+                f"{name}.episode_length={length!r}: the probe's episodes are set by episode_length "
+                "(conf/probe.yaml); expected scene options only (+task.env.lighting=dim, ...)"
+            )
+        options.update(scene)
     try:
         task_with_options(cfg.task.name, options)
     except ValueError as error:  # an option the task lacks, a value the option lacks
-        raise UserError(f"task.env: {error}") from None
+        raise UserError(f"{' + '.join(sources)}: {error}") from None
     return options
 
 
-def frames_for(cfg: ProbeConfig, frame_count: int, seed: int) -> ProbeFrames:
+def frames_for(cfg: ProbeConfig, frame_count: int, seed: int, shifted: bool = False) -> ProbeFrames:
+    """Probe frames of ``frame_count`` (the same episodes for one ``seed``), in the shifted scene where ``shifted``."""
     env = make_env(
         cfg.task.name,
         num_envs=cfg.num_envs,
         image_size=cfg.image_size,
         seed=seed,
         episode_length=cfg.episode_length,
-        **scene_options(cfg),
+        **scene_options(cfg, shifted),
     )
     try:
         return collect_probe_frames(env, frame_count, cfg.scripted_prob, cfg.every, seed=seed)
@@ -219,13 +226,35 @@ def with_weights(packaged: MaskedAutoencoderViT, weights: dict[str, torch.Tensor
     return adapted
 
 
+def transfer_scores(
+    cfg: ProbeConfig, frames: dict[str, ProbeFrames], packaged: MaskedAutoencoderViT, random_init: MaskedAutoencoderViT
+) -> tuple[dict[tuple[str, str], ProbeScores], ProbeFrames, TTTTrace | None]:
+    """Read-outs fitted on the task's scene, scored on ``transfer``'s (the same episodes, shifted): what a policy
+    head fitted before a shift reads after it. The TTT row adapts the packaged encoder on shifted fitting frames and
+    feeds its shifted features to the packaged encoder's read-out, as deployment-time TTT feeds the policy's head."""
+    adapt_frames = frames_for(cfg, cfg.frames, seed=cfg.seed + 1, shifted=True)
+    shifted_test = frames_for(cfg, cfg.test_frames, seed=cfg.seed + 2, shifted=True)
+    adapted, trace = adapted_copy(packaged, adapt_frames.pixels, cfg.ttt, cfg.autocast)
+    pairs = {f"{cfg.encoder.checkpoint}": (packaged, packaged), "random init": (random_init, random_init)}
+    if trace is not None:
+        pairs[f"{cfg.encoder.checkpoint} + {cfg.ttt.rounds} TTT rounds on the shifted frames"] = (packaged, adapted)
+    scored = {"fit": frames["fit"], "val": frames["val"], "test": shifted_test}
+    table = {}
+    for name, (fitted, scoring) in pairs.items():
+        feats = {s: encoder_features(fitted.encoder, frames[s].pixels, autocast=cfg.autocast) for s in ("fit", "val")}
+        feats["test"] = encoder_features(scoring.encoder, shifted_test.pixels, autocast=cfg.autocast)
+        for feature in FEATURES:
+            table[name, feature] = probe_scores({split: f[feature] for split, f in feats.items()}, scored)
+    return table, shifted_test, trace
+
+
 def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
     """Collect frames, build the encoders (packaged, random, packaged after TTT where ``ttt.rounds`` > 0, the run's
     where ``run`` is set), probe each feature and the raw pixels; print and return the table. Callable without
     Hydra: ``run(typed_config(ProbeConfig, composed))``."""
     if cfg.threads is not None:
         torch.set_num_threads(int(cfg.threads))
-    scene_options(cfg)  # a wrong scene fails before any work
+    scene_options(cfg, shifted=True)  # a wrong scene fails before any work
     trained = None if cfg.run is None else run_weights(cfg.run)
     fitting = frames_for(cfg, cfg.frames, seed=cfg.seed + 1)
     is_val = fitting.env_index >= round(cfg.num_envs * (1 - VALIDATION_ENV_FRACTION))
@@ -257,6 +286,12 @@ def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
     print_table(table, frames["test"], cfg)
     if trace is not None:
         print(trace.line(cfg.ttt.rounds))
+    if cfg.transfer:
+        transfer, shifted_test, shifted_trace = transfer_scores(cfg, frames, packaged, random_init)
+        print_table(transfer, shifted_test, cfg, shifted=True)
+        if shifted_trace is not None:
+            print(shifted_trace.line(cfg.ttt.rounds))
+        table.update({(f"transfer: {name}", feature): scores for (name, feature), scores in transfer.items()})
     return table
 
 
@@ -274,12 +309,16 @@ def goal_size_line(frames: ProbeFrames, image_size: int, patch_size: int) -> str
     )
 
 
-def print_table(table: dict[tuple[str, str], ProbeScores], test: ProbeFrames, cfg: ProbeConfig) -> None:
+def print_table(
+    table: dict[tuple[str, str], ProbeScores], test: ProbeFrames, cfg: ProbeConfig, shifted: bool = False
+) -> None:
     share = test.in_view.mean().item()
-    scene = ", ".join(f"{key}={value}" for key, value in scene_options(cfg).items())
+    scene = ", ".join(f"{key}={value}" for key, value in scene_options(cfg, shifted).items())
+    fitted = ", ".join(f"{key}={value}" for key, value in scene_options(cfg).items()) or "the plain scene"
     print(
         f"{cfg.task.name}{f' ({scene})' * bool(scene)}, {cfg.image_size} px: {len(test)} test frames, "
         f"goal in view in {share:.0%} (majority-class accuracy {max(share, 1 - share):.2f}); R^2 on the test frames"
+        + (f", read-outs fitted on {fitted}" if shifted else "")
     )
     print(goal_size_line(test, cfg.image_size, SIZES[cfg.encoder.name].patch_size))
     print("| encoder | feature | in view: accuracy | in view: R^2 | goal u: R^2 | goal v: R^2 | task state: R^2 |")
