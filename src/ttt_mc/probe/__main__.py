@@ -12,7 +12,9 @@ scored on frames where it is in view) and the task part of the oracle state. Sco
 other episodes (another env seed). A last row probes the raw pixels, averaged over a ``pixel_grid`` x
 ``pixel_grid`` grid: what a linear read-out finds with no encoder at all. Scene overrides of the task
 (``+task.env.lighting=dim``) apply to every frame, those the TTT rounds adapt on included: what the features keep of
-the goal under a test-time shift, and whether TTT on the shifted frames gives it back.
+the goal under a test-time shift, and whether TTT on the shifted frames gives it back. ``transfer`` (scene
+options) adds the transfer probe: the read-outs fitted on the task's scene, scored on frames of the shifted one, as a
+policy head fitted before a shift meets it after.
 """
 
 from __future__ import annotations
@@ -227,22 +229,27 @@ def with_weights(packaged: MaskedAutoencoderViT, weights: dict[str, torch.Tensor
 
 
 def transfer_scores(
-    cfg: ProbeConfig, frames: dict[str, ProbeFrames], packaged: MaskedAutoencoderViT, random_init: MaskedAutoencoderViT
+    cfg: ProbeConfig,
+    frames: dict[str, ProbeFrames],
+    plain_features: dict[str, dict[str, dict[str, torch.Tensor]]],
+    encoders: dict[str, MaskedAutoencoderViT],
 ) -> tuple[dict[tuple[str, str], ProbeScores], ProbeFrames, TTTTrace | None]:
-    """Read-outs fitted on the task's scene, scored on ``transfer``'s (the same episodes, shifted): what a policy
-    head fitted before a shift reads after it. The TTT row adapts the packaged encoder on shifted fitting frames and
-    feeds its shifted features to the packaged encoder's read-out, as deployment-time TTT feeds the policy's head."""
+    """Read-outs fitted on the task's scene (each encoder's ``plain_features`` of the fitting splits), scored on
+    ``transfer``'s (the same episodes, shifted): what a policy head fitted before a shift reads after it. The TTT
+    row adapts the packaged encoder on shifted fitting frames and feeds its shifted features to the packaged
+    encoder's read-out, as deployment-time TTT feeds the policy's head."""
     adapt_frames = frames_for(cfg, cfg.frames, seed=cfg.seed + 1, shifted=True)
     shifted_test = frames_for(cfg, cfg.test_frames, seed=cfg.seed + 2, shifted=True)
-    adapted, trace = adapted_copy(packaged, adapt_frames.pixels, cfg.ttt, cfg.autocast)
-    pairs = {f"{cfg.encoder.checkpoint}": (packaged, packaged), "random init": (random_init, random_init)}
+    packaged = f"{cfg.encoder.checkpoint}"
+    adapted, trace = adapted_copy(encoders[packaged], adapt_frames.pixels, cfg.ttt, cfg.autocast)
+    scoring = {packaged: (packaged, encoders[packaged]), "random init": ("random init", encoders["random init"])}
     if trace is not None:
-        pairs[f"{cfg.encoder.checkpoint} + {cfg.ttt.rounds} TTT rounds on the shifted frames"] = (packaged, adapted)
+        scoring[f"{packaged} + {cfg.ttt.rounds} TTT rounds on the shifted frames"] = (packaged, adapted)
     scored = {"fit": frames["fit"], "val": frames["val"], "test": shifted_test}
     table = {}
-    for name, (fitted, scoring) in pairs.items():
-        feats = {s: encoder_features(fitted.encoder, frames[s].pixels, autocast=cfg.autocast) for s in ("fit", "val")}
-        feats["test"] = encoder_features(scoring.encoder, shifted_test.pixels, autocast=cfg.autocast)
+    for name, (fitted, mae) in scoring.items():
+        feats = {split: plain_features[fitted][split] for split in ("fit", "val")}
+        feats["test"] = encoder_features(mae.encoder, shifted_test.pixels, autocast=cfg.autocast)
         for feature in FEATURES:
             table[name, feature] = probe_scores({split: f[feature] for split, f in feats.items()}, scored)
     return table, shifted_test, trace
@@ -274,9 +281,11 @@ def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
     if trained is not None:
         weights, name = trained
         encoders[name] = with_weights(packaged, weights, cfg.run)
-    table = {}
+    table, features = {}, {}
     for name, mae in encoders.items():
         feats = {split: encoder_features(mae.encoder, f.pixels, autocast=cfg.autocast) for split, f in frames.items()}
+        if cfg.transfer:  # the transfer read-outs are fitted on these
+            features[name] = feats
         for feature in FEATURES:
             table[name, feature] = probe_scores({s: v[feature] for s, v in feats.items()}, frames)
     grid = cfg.pixel_grid
@@ -287,7 +296,7 @@ def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
     if trace is not None:
         print(trace.line(cfg.ttt.rounds))
     if cfg.transfer:
-        transfer, shifted_test, shifted_trace = transfer_scores(cfg, frames, packaged, random_init)
+        transfer, shifted_test, shifted_trace = transfer_scores(cfg, frames, features, encoders)
         print_table(transfer, shifted_test, cfg, shifted=True)
         if shifted_trace is not None:
             print(shifted_trace.line(cfg.ttt.rounds))
