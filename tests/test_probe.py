@@ -148,9 +148,13 @@ def test_probe_frames_say_where_the_green_goal_is():
     assert line.startswith(expected)
 
 
+PROBE_QUICK = ["image_size=32", "num_envs=8", "frames=128", "test_frames=64", "episode_length=40", "every=2"]
+
+
 def probe_config(*overrides: str) -> ProbeConfig:
+    """``conf/probe.yaml`` at :data:`PROBE_QUICK`'s tiny sizes, with ``overrides``."""
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        cfg = compose("probe", overrides=["image_size=32", "num_envs=4", "episode_length=40", "every=2", *overrides])
+        cfg = compose("probe", overrides=[*PROBE_QUICK, *overrides])
     return typed_config(ProbeConfig, cfg)
 
 
@@ -168,24 +172,24 @@ def test_the_probe_collects_its_frames_in_the_tasks_shifted_scene(capsys):
         run(probe_config("+task.env.lighting=purple"))
 
 
-TINY_RUN = ["frames=128", "test_frames=64", "ttt.rounds=1", "ttt.steps=1", "ttt.batch_size=8"]
+ONE_TTT_STEP = ["ttt.rounds=1", "ttt.steps=1", "ttt.batch_size=8"]
 
 
 def test_a_transfer_to_the_plain_scene_scores_as_the_plain_probe_and_a_shift_adds_its_rows(capsys):
-    plain = run(probe_config(*TINY_RUN, "+transfer.lighting=null"))
+    plain = run(probe_config(*ONE_TTT_STEP, "+transfer.lighting=null"))
     for name in ("builtin", "random init"):
         for feature in FEATURES:  # the same frames, encoder and read-out: the same scores
             np.testing.assert_equal(
                 dataclasses.astuple(plain[f"transfer: {name}", feature]), dataclasses.astuple(plain[name, feature])
             )
     capsys.readouterr()
-    shifted = run(probe_config(*TINY_RUN, "+transfer.lighting=dim"))
+    shifted = run(probe_config(*ONE_TTT_STEP, "+transfer.lighting=dim"))
     out = capsys.readouterr().out
     assert "franka_reach (lighting=dim), 32 px: 64 test frames" in out and "read-outs fitted on the plain scene" in out
     assert ("transfer: builtin + 1 TTT rounds on the shifted frames", "cls") in shifted
     assert shifted["transfer: builtin", "cls"] != shifted["builtin", "cls"]  # the dim frames read otherwise
     with pytest.raises(UserError, match=r"task.env \+ transfer: unknown lighting 'purple'"):
-        run(probe_config(*TINY_RUN, "+transfer.lighting=purple"))
+        run(probe_config(*ONE_TTT_STEP, "+transfer.lighting=purple"))
 
 
 def test_pixel_features_average_each_channel_over_the_grid():
@@ -197,22 +201,7 @@ def test_pixel_features_average_each_channel_over_the_grid():
 
 
 def test_probe_cli_prints_a_row_per_encoder_and_feature(capsys):
-    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        cfg = compose(
-            "probe",
-            overrides=[
-                "image_size=32",
-                "num_envs=8",
-                "frames=128",
-                "test_frames=64",
-                "episode_length=40",
-                "every=2",
-                "ttt.rounds=1",
-                "ttt.steps=1",
-                "ttt.batch_size=8",
-            ],
-        )
-    table = run(typed_config(ProbeConfig, cfg))
+    table = run(probe_config(*ONE_TTT_STEP))
     assert [key[1] for key in table] == ["cls", "mean_patch", "patch_grid"] * 3 + ["16x16 mean"]
     assert all(0.0 <= s.in_view_accuracy <= 1.0 and math.isfinite(s.task_state_r2) for s in table.values())
     out = capsys.readouterr().out
@@ -291,14 +280,9 @@ def test_the_probes_ttt_copy_adapts_as_the_variant_says_and_leaves_the_packaged_
         adapted_copy(mae, frames, probe_ttt("ttt.steps=epoch"), autocast=False)
 
 
-PROBE_QUICK = ["image_size=32", "num_envs=8", "frames=128", "test_frames=64", "episode_length=40", "every=2"]
-
-
 def test_a_run_with_a_frozen_encoder_probes_as_the_packaged_one(tmp_path, train_tiny_reach):
     folder = str(train_tiny_reach(tmp_path, "method=mvp"))
-    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        cfg = compose("probe", overrides=[*PROBE_QUICK, "ttt.rounds=0", f"run={folder}"])
-    table = run(typed_config(ProbeConfig, cfg))
+    table = run(probe_config("ttt.rounds=0", f"run={folder}"))
     row = f"run {tmp_path.name}, iteration 1"
     assert [name for name, _ in table][::3] == ["builtin", "random init", row, "raw pixels"]
     scores = {name: [dataclasses.astuple(table[name, f]) for f in FEATURES] for name in (row, "builtin")}
