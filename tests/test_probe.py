@@ -17,20 +17,11 @@ from ttt_mc.envs.sim import load_render_state
 from ttt_mc.errors import ConfigError, UserError
 from ttt_mc.models import build_mae
 from ttt_mc.probe import collect_probe_frames, fit_ridge, r2_score
-from ttt_mc.probe.__main__ import (
-    POSITION_EMBEDDINGS,
-    ProbeConfig,
-    ProbeTTTConfig,
-    adapted_copy,
-    frames_for,
-    goal_size_line,
-    print_table,
-    run,
-    run_weights,
-    with_weights,
-)
+from ttt_mc.probe.encoders import POSITION_EMBEDDINGS, adapted_copy, run_weights, with_weights
 from ttt_mc.probe.features import FEATURES, encoder_features, pixel_features
 from ttt_mc.probe.ridge import ridge_solutions
+from ttt_mc.probe.settings import ProbeConfig, ProbeTTTConfig
+from ttt_mc.probe.study import frames_for, goal_size_line, print_table, run
 from ttt_mc.typed_config import typed_config
 
 

@@ -1,0 +1,71 @@
+"""The probe's settings (``conf/probe.yaml``), read once: which frames, which encoders, which scenes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from ttt_mc.envs.factory import task_with_options
+from ttt_mc.envs.task_config import TaskConfig
+from ttt_mc.errors import UserError
+from ttt_mc.models.encoder_config import EncoderConfig
+from ttt_mc.ttt.settings import TTTRoundConfig
+from ttt_mc.typed_config import MAX_COUNT, count, rule_of, setting, unit_interval
+
+MIN_FRAMES = 8  # fewer selected frames than this in a split: no score
+
+STEPS_PER_ROUND = (
+    "a count of steps per round (the probe has no training batch for steps=epoch to pass over; "
+    "a cpu_long run's rounds take 64)"
+)
+
+
+@dataclass(kw_only=True)
+class ProbeTTTConfig(TTTRoundConfig):
+    """``ttt``: the training loop's TTT round, called ``rounds`` times on the fitting frames; the other fields are
+    ``method.ttt``'s of the same name (their rules), the TTT variants included."""
+
+    rounds: int = count(minimum=0)
+    steps: int = setting(STEPS_PER_ROUND, lambda value: 1 <= value <= MAX_COUNT)
+
+
+@dataclass(kw_only=True)
+class ProbeConfig:
+    """``conf/probe.yaml``: which frames, which encoders, which read-outs."""
+
+    task: TaskConfig
+    encoder: EncoderConfig
+    image_size: int = count()
+    num_envs: int = count()
+    episode_length: int = count()
+    every: int = count()
+    scripted_prob: float = unit_interval(low_open=False)
+    frames: int = count(minimum=4 * MIN_FRAMES)  # the last quarter of them choose the penalty
+    test_frames: int = count(minimum=MIN_FRAMES)
+    seed: int = count(minimum=0)
+    autocast: bool
+    threads: int | None = count()
+    pixel_grid: int = count()
+    ttt: ProbeTTTConfig
+    run: str | None = None
+    transfer: dict[str, Any] = rule_of(TaskConfig, "env", default_factory=dict)
+
+
+def scene_options(cfg: ProbeConfig, shifted: bool = False) -> dict:
+    """The task's scene overrides (``+task.env.lighting=dim``, ...) for every frame the probe collects, with
+    ``transfer``'s on top where ``shifted``; the probe's own ``episode_length`` sets the episodes, so no scene may."""
+    sources = {"task.env": cfg.task.env, **({"transfer": cfg.transfer} if shifted and cfg.transfer else {})}
+    options = {}
+    for name, scene in sources.items():
+        scene = dict(scene)
+        if (length := scene.pop("episode_length", None)) is not None:
+            raise UserError(
+                f"{name}.episode_length={length!r}: the probe's episodes are set by episode_length "
+                "(conf/probe.yaml); expected scene options only (+task.env.lighting=dim, ...)"
+            )
+        options.update(scene)
+    try:
+        task_with_options(cfg.task.name, options)
+    except ValueError as error:  # an option the task lacks, a value the option lacks
+        raise UserError(f"{' + '.join(sources)}: {error}") from None
+    return options
