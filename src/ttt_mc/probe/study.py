@@ -19,6 +19,12 @@ from ttt_mc.probe.ridge import RidgeProbe, fit_ridge, r2_score
 from ttt_mc.probe.settings import MIN_FRAMES, ProbeConfig, scene_options
 
 VALIDATION_ENV_FRACTION = 0.25  # the last quarter of the fitting envs choose the ridge penalty
+RANDOM_INIT = "random init"  # the row of the untrained encoder
+
+
+def packaged_row(cfg: ProbeConfig) -> str:
+    """The packaged encoder's row name (its checkpoint), by which the transfer probe finds its plain read-outs."""
+    return f"{cfg.encoder.checkpoint}"
 
 
 @dataclass
@@ -86,9 +92,9 @@ def transfer_scores(
     encoder's read-out, as deployment-time TTT feeds the policy's head."""
     adapt_frames = frames_for(cfg, cfg.frames, seed=cfg.seed + 1, shifted=True)
     shifted_test = frames_for(cfg, cfg.test_frames, seed=cfg.seed + 2, shifted=True)
-    packaged = f"{cfg.encoder.checkpoint}"
+    packaged = packaged_row(cfg)
     adapted, trace = adapted_copy(encoders[packaged], adapt_frames.pixels, cfg.ttt, cfg.autocast)
-    scoring = {packaged: (packaged, encoders[packaged]), "random init": ("random init", encoders["random init"])}
+    scoring = {packaged: (packaged, encoders[packaged]), RANDOM_INIT: (RANDOM_INIT, encoders[RANDOM_INIT])}
     if trace is not None:
         scoring[f"{packaged} + {cfg.ttt.rounds} TTT rounds on the shifted frames"] = (packaged, adapted)
     scored = {"fit": frames["fit"], "val": frames["val"], "test": shifted_test}
@@ -121,9 +127,9 @@ def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
     torch.manual_seed(cfg.seed)
     random_init = build_mae(enc.name, None, img_size=cfg.image_size)
     adapted, trace = adapted_copy(packaged, fitting.pixels, cfg.ttt, cfg.autocast)
-    encoders = {f"{enc.checkpoint}": packaged, "random init": random_init}
+    encoders = {packaged_row(cfg): packaged, RANDOM_INIT: random_init}
     if trace is not None:  # ttt.rounds=0: no TTT row
-        encoders[f"{enc.checkpoint} + {cfg.ttt.rounds} TTT rounds"] = adapted
+        encoders[f"{packaged_row(cfg)} + {cfg.ttt.rounds} TTT rounds"] = adapted
     if trained is not None:
         weights, name = trained
         encoders[name] = with_weights(packaged, weights, cfg.run)
