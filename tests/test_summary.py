@@ -36,10 +36,14 @@ def test_each_figure_is_its_committed_run_row(figure):
     assert math.isclose(float(row["episode_return"]), figure.episode_return, abs_tol=5e-3)
 
 
-def test_the_main_job_budget_has_the_oracle_and_mvp_figures():
+def test_the_main_job_budget_has_a_figure_of_each_method_and_one_of_the_main_job_itself():
     scale = OmegaConf.load(config_dir() / "scale" / "cpu.yaml")
     frames = scale.num_envs * scale.horizon * scale.iterations
-    assert [f.method for f in committed_figures("franka_reach", "cpu", frames)] == ["oracle", "mvp"]
+    figures = committed_figures("franka_reach", "cpu", frames)
+    assert [f.method for f in figures] == ["oracle", "mvp", "ttt"]
+    (main_job,) = [f for f in figures if not f.differs]
+    saved = OmegaConf.load(RESULTS / main_job.source / "config.yaml")
+    assert (main_job.method, saved.encoder.checkpoint, saved.seed) == ("ttt", "builtin", 0)
 
 
 def test_summary_of_the_main_job_names_reached_expected_and_next():
@@ -48,8 +52,8 @@ def test_summary_of_the_main_job_names_reached_expected_and_next():
     )
     assert f"run folder: {RUN_DIR}" in text and "curves.png" in text
     assert "reached: 0.0 % success, return 36.2" in text and "122,880 env steps" in text
-    oracle, mvp = committed_figures("franka_reach", "cpu", 122_880)
-    for figure in (oracle, mvp):
+    oracle, mvp, ttt = committed_figures("franka_reach", "cpu", 122_880)
+    for figure in (oracle, mvp, ttt):
         expected = f"{figure.method:<6} {100 * figure.success_rate:5.1f} % success, return {figure.episode_return:6.1f}"
         assert expected in text
     assert f"docs/results/{oracle.source}" in text

@@ -4,7 +4,8 @@
 # differs from a plain run of the preset. tests/test_summary.py checks every entry against its CSV and config.
 # scale=cpu, 120 iterations: the main job's budget
 - {task: franka_reach, method: oracle, preset: cpu, frames: 122880, success_rate: 0.375, episode_return: 124.197, source: pixel_attempts/oracle_cpu400, differs: its cosine learning rate stretched over 400 iterations}
-- {task: franka_reach, method: mvp, preset: cpu, frames: 122880, success_rate: 0.0, episode_return: 41.787, source: "cpu_preset_encoder35/method=mvp,seed=0,task=franka_reach"}
+- {task: franka_reach, method: mvp, preset: cpu, frames: 122880, success_rate: 0.0, episode_return: 41.787, source: "cpu_preset_encoder35/method=mvp,seed=0,task=franka_reach", differs: the 35-photo encoder packaged before}
+- {task: franka_reach, method: ttt, preset: cpu, frames: 122880, success_rate: 0.005, episode_return: 39.370, source: "cpu_preset_encoder71/method=ttt,seed=0,task=franka_reach"}
 # scale=cpu_long, 400 iterations
 - {task: franka_reach, method: oracle, preset: cpu_long, frames: 1638400, success_rate: 1.0, episode_return: 269.581, source: pixel_cpu_long/oracle_s0}
 - {task: franka_reach, method: mvp, preset: cpu_long, frames: 1638400, success_rate: 0.795, episode_return: 162.012, source: "encoder71_reach/method=mvp,seed=0,task=franka_reach"}
