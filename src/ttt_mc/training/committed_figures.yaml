@@ -11,6 +11,8 @@
 - {task: franka_reach, method: mvp, preset: cpu_long, frames: 1638400, success_rate: 0.795, episode_return: 162.012, source: "encoder71_reach/method=mvp,seed=0,task=franka_reach"}
 - {task: franka_reach, method: ttt, preset: cpu_long, frames: 1638400, success_rate: 0.76, episode_return: 168.716, source: "encoder71_reach/method=ttt,seed=0,task=franka_reach"}
 - {task: franka_reach, method: ttt_adam_anchor, preset: cpu_long, frames: 1638400, success_rate: 0.83, episode_return: 166.590, source: "encoder71_reach/method=ttt_adam_anchor,seed=0,task=franka_reach"}
+# scale=cpu_long scale.iterations=1000: PixMC's Reach budget, +experiment=encoder71_reach_4m
+- {task: franka_reach, method: mvp, preset: cpu_long, frames: 4096000, success_rate: 0.945, episode_return: 233.524, source: "encoder71_reach_4m/method=mvp,seed=0,task=franka_reach"}
 # scale=cpu_long scale.iterations=250: the runs of +experiment=cpu_reach
 - {task: franka_reach, method: oracle, preset: cpu_long, frames: 1024000, success_rate: 0.99, episode_return: 230.222, source: pixel_cpu_long/oracle_s0, differs: its cosine learning rate over 400 iterations}
 - {task: franka_reach, method: mvp, preset: cpu_long, frames: 1024000, success_rate: 0.03, episode_return: 64.219, source: "cpu_reach_encoder35/method=mvp,seed=0,task=franka_reach"}
