@@ -24,7 +24,7 @@ RANDOM_INIT = "random init"  # the row of the untrained encoder
 
 def packaged_row(cfg: ProbeConfig) -> str:
     """The packaged encoder's row name (its checkpoint), by which the transfer probe finds its plain read-outs."""
-    return f"{cfg.encoder.checkpoint}"
+    return str(cfg.encoder.checkpoint)
 
 
 @dataclass
@@ -127,9 +127,10 @@ def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
     torch.manual_seed(cfg.seed)
     random_init = build_mae(enc.name, None, img_size=cfg.image_size)
     adapted, trace = adapted_copy(packaged, fitting.pixels, cfg.ttt, cfg.autocast)
-    encoders = {packaged_row(cfg): packaged, RANDOM_INIT: random_init}
+    packaged_name = packaged_row(cfg)
+    encoders = {packaged_name: packaged, RANDOM_INIT: random_init}
     if trace is not None:  # ttt.rounds=0: no TTT row
-        encoders[f"{packaged_row(cfg)} + {cfg.ttt.rounds} TTT rounds"] = adapted
+        encoders[f"{packaged_name} + {cfg.ttt.rounds} TTT rounds"] = adapted
     if trained is not None:
         weights, name = trained
         encoders[name] = with_weights(packaged, weights, cfg.run)
