@@ -20,28 +20,31 @@ from ttt_mc.training import train
 LEARNING_PRESET = [
     "method=oracle",
     "task=franka_reach",
-    "scale.num_envs=64",
-    "scale.horizon=32",
+    "scale.num_envs=128",
+    "scale.horizon=16",
     "scale.iterations=50",  # 102,400 steps, the cosine schedule over them
     "scale.checkpoint_every=50",
     "scale.num_workers=1",
     "scale.physics_threads=1",
     "scale.threads=1",
-    "ppo.success_window=64",  # about the last episode of each env: the end of the run, not 19 iterations back
+    "ppo.success_window=128",  # about the last episode of each env: the end of the run, not 19 iterations back
     "eval.every=0",
     "logger=none",
     "progress=false",
     "perf=fast",  # the default path: its lean PPO update must learn (the oracle has no encoder to compile)
 ]
 # Measured at this preset: episode return, mean of the first 5 rows -> mean of the last 5; success of the last row.
-#   seed 0:  9.6 -> 101.1 (+91.5), success 10/64
-#   seed 1: 11.3 ->  98.2 (+86.8), success  7/64
-#   seed 2: 11.2 ->  90.5 (+79.3), success  7/64
-#   seed 3: 10.3 ->  91.3 (+81.0), success 11/64
-#   seed 4:  9.2 ->  90.5 (+81.2), success  5/64
-#   seed 0, advantage sign flipped: 9.4 -> 2.2 (-7.3), success 0/64; policy loss dropped: 9.6 -> 13.4 (+3.8), 0/64
-MIN_RETURN_GAIN = 40.0  # half the smallest gain measured, ten times the gain without a policy loss
-MIN_FINAL_SUCCESS = 2 / 64  # the untrained policy succeeds in none of its episodes
+# 128 envs x 16 steps rather than 64 x 32 (the same 2,048 steps an iteration, the same updates): MuJoCo Warp on the
+# CPU pays a launch cost per step whatever the number of worlds (50 ms a step at 64, 56 at 128), so half the steps
+# take half its time.
+#   seed 0:  7.5 ->  82.1 (+74.6), success 14/128
+#   seed 1:  8.7 ->  96.7 (+88.0), success 24/128
+#   seed 2:  8.4 ->  92.4 (+84.0), success 18/128
+#   seed 3:  8.8 -> 100.4 (+91.7), success 18/128
+#   seed 4:  7.5 ->  80.0 (+72.5), success 12/128
+#   seed 0, advantage sign flipped: 7.5 -> 2.0 (-5.6), success 0/128
+MIN_RETURN_GAIN = 36.0  # half the smallest gain measured
+MIN_FINAL_SUCCESS = 4 / 128  # the untrained policy succeeds in none of its episodes
 
 
 def train_learning_preset(run_dir: Path, seed: int, *overrides: str) -> list[dict]:

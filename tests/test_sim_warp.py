@@ -1,7 +1,7 @@
 """The MuJoCo Warp backend on warp's CPU device follows the MuJoCo backend: from the same start and the same drive
 targets, the same states, rewards and success within float32 tolerances; its wrist frames match EGL's; the
-TorchRL env on it follows the env on MuJoCo, its scripted reach succeeds, a pixel run trains, and the test-time
-shifts change its frames as they say.
+TorchRL env on it follows the env on MuJoCo, its scripted reach and grasps succeed, a pixel run trains, and the
+test-time shifts change its frames as they say.
 
 The sim comparison runs for all eight tasks (contacts, elliptic cones, the drawer's props, both robots), 3 worlds,
 20 control steps; the rest on FrankaReach. Warp compiles its kernels once per model (cached in warp's kernel
@@ -186,6 +186,16 @@ def test_the_env_on_warp_follows_the_env_on_mujoco():
 def test_the_scripted_reach_succeeds_on_both_backends(backend):
     env = make_env("franka_reach", 4, pixels=False, seed=0, **({} if backend is None else {"backend": backend}))
     success = run_scripted_episode(env, max_steps=SCRIPTED_STEPS)
+    assert success.mean() >= MIN_SUCCESS, f"scripted success {success.tolist()}"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["franka_pick", "kuka_pick"])
+def test_the_scripted_grasp_succeeds_on_warp(name):
+    """The Franka gripper and the Allegro hand grasp on warp at the MuJoCo backend's solvability bar (whole
+    episodes; the kernels the sim comparison compiled for these models are reused)."""
+    env = warp_env(name, 4, pixels=False)
+    success = run_scripted_episode(env)
     assert success.mean() >= MIN_SUCCESS, f"scripted success {success.tolist()}"
 
 
