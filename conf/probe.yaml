@@ -3,6 +3,7 @@ defaults:
   - task: franka_reach
   - encoder: vit_tiny
   - /ttt@ttt: paper  # ttt: TTT's settings (conf/ttt/paper.yaml), rounds and steps set below
+  - /augmentation@augmentation: default  # the settings of augments (training's, conf/augmentation/default.yaml)
   - override hydra/job_logging: disabled
   - override hydra/hydra_logging: disabled
   - _self_
@@ -22,6 +23,9 @@ threads: 1  # torch.set_num_threads; null = torch default
 pixel_grid: 16  # the raw-pixel reference row: each channel averaged over a pixel_grid x pixel_grid grid
 run: null  # a training run folder: adds the encoder it ended with (method=ttt: after its TTT rounds)
 transfer: {}  # scene options (+transfer.lighting=dim): a second table, read-outs fitted on the task's scene scored on this one
+augments: []  # training-time augmentations (shift, color_jitter, random_conv, overlay): for each, a cls read-out of the
+#   packaged encoder fitted on the fitting frames and one augmented view of each, scored as the others (a screen of
+#   what augmenting a frozen encoder's head buys under transfer's shift)
 json: null  # a file: the tables written there as JSON too (what ttt_mc.probe.figure draws); null: print only
 
 # The training loop's TTTHook (every_k=1), called `rounds` times on the fitting frames. Every other key is a

@@ -22,6 +22,7 @@ from ttt_mc.envs.sim import load_render_state
 from ttt_mc.envs.tasks import TASKS
 from ttt_mc.errors import ConfigError, UserError
 from ttt_mc.models import build_mae
+from ttt_mc.probe import augmented as probe_augmented
 from ttt_mc.probe import collect_probe_frames, fit_ridge, r2_score
 from ttt_mc.probe.alignment import aligned_test_features
 from ttt_mc.probe.encoders import POSITION_EMBEDDINGS, adapted_copy, run_weights, with_weights
@@ -250,6 +251,31 @@ def test_a_transfer_to_the_plain_scene_scores_as_the_plain_probe_and_a_shift_add
     assert "feature alignment: moment distance of the shifted test cls to the plain fitting frames': none" in out
     with pytest.raises(UserError, match=r"task.env \+ transfer: unknown lighting 'purple'"):
         run(probe_config(*ONE_TTT_STEP, "+transfer.lighting=purple"))
+
+
+def test_an_augmented_read_out_is_fitted_on_the_views_and_scored_on_both_scenes(monkeypatch):
+    shifted = run(probe_config("ttt.rounds=0", "+transfer.lighting=dim", "augments=[color_jitter,random_conv]"))
+    for augment in ("color_jitter", "random_conv"):
+        for table in ("", "transfer: "):
+            assert (
+                shifted[f"{table}builtin, read-out fitted with {augment} views", "cls"]
+                != shifted[f"{table}builtin", "cls"]
+            ), "the views change what the read-out is fitted on"
+    seen = []
+
+    def unchanged_views(*args, **kwargs):  # an augmentation that returns the frames it is given
+        return lambda frames, generator=None: seen.append(len(frames)) or frames
+
+    monkeypatch.setattr(probe_augmented, "augmentation_from_settings", unchanged_views)
+    same = run(probe_config("ttt.rounds=0", "augments=[shift]"))
+    assert seen == [96, 32], "one view of each fitting and validation frame (the last quarter of 8 envs validate)"
+    np.testing.assert_allclose(  # the same frames twice: the same read-out up to the standardisation's n - 1
+        dataclasses.astuple(same["builtin, read-out fitted with shift views", "cls"]),
+        dataclasses.astuple(same["builtin", "cls"]),
+        atol=0.02,
+    )
+    with pytest.raises(ConfigError, match=r"augments=\['blur'\]: expected a list of augmentations, each one of shift"):
+        probe_config("augments=[blur]")
 
 
 def test_the_alignment_rows_bring_the_shifted_moments_to_the_plain_ones_and_leave_the_encoder():

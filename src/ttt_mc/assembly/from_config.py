@@ -15,7 +15,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from ttt_mc.assembly.builders import PolicyModules, build_env, build_loss, build_policy, task_options
-from ttt_mc.assembly.config import TrainConfig
+from ttt_mc.assembly.config import AugmentationConfig, TrainConfig
 from ttt_mc.assembly.run_dir import FROZEN_ENCODER
 from ttt_mc.augment import Augmentation, build_augmentation
 from ttt_mc.devices import resolve_device
@@ -145,15 +145,22 @@ def loss_from_config(cfg: TrainConfig, policy: PolicyModules) -> tuple[ClipPPOLo
 def augmentation_from_config(cfg: TrainConfig) -> Augmentation | None:
     """``method.augment`` with ``method.augmentation``'s settings at the run's frame size (the overlay's photo bank
     drawn from the run's seed); None without augmentation. Training's only: evaluation never augments."""
-    method, settings = cfg.method, cfg.method.augmentation
+    return augmentation_from_settings(cfg.method.augment, cfg.method.augmentation, cfg.scale.image_size, cfg.seed)
+
+
+def augmentation_from_settings(
+    kind: str, settings: AugmentationConfig, image_size: int, seed: int
+) -> Augmentation | None:
+    """The augmentation ``kind`` with ``settings`` (``conf/augmentation``) for frames of ``image_size`` px, the
+    overlay's photo bank drawn from ``seed``: what training builds, and what the probe's augmented read-outs see."""
     return build_augmentation(
-        method.augment,
-        image_size=cfg.scale.image_size,
+        kind,
+        image_size=image_size,
         shift_pad_at_84=settings.shift_pad_at_84,
         jitter=(settings.brightness, settings.contrast, settings.saturation, settings.hue),
         overlay_alpha=settings.overlay_alpha,
         overlay_photos=settings.overlay_photos,
-        seed=cfg.seed,
+        seed=seed,
     )
 
 

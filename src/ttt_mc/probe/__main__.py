@@ -15,7 +15,8 @@ other episodes (another env seed). A last row probes the raw pixels, averaged ov
 (``+task.env.lighting=dim``) apply to every frame, those the TTT rounds adapt on included: what the features keep of
 the object under a test-time shift, and whether TTT on the shifted frames gives it back. ``transfer`` (scene
 options) adds the transfer probe: the read-outs fitted on the task's scene, scored on frames of the shifted one, as a
-policy head fitted before a shift meets it after.
+policy head fitted before a shift meets it after. ``augments`` adds, for each training-time augmentation named, the
+packaged encoder's cls read-out fitted on the fitting frames and one augmented view of each (``probe/augmented.py``).
 """
 
 from __future__ import annotations

@@ -44,6 +44,10 @@ class ProbeFrames:
     def subset(self, mask: torch.Tensor) -> ProbeFrames:
         return ProbeFrames(*(getattr(self, f)[mask] for f in self.__dataclass_fields__))
 
+    def repeated(self, times: int) -> ProbeFrames:
+        """The frames ``times`` over, one copy after the other."""
+        return ProbeFrames(*(torch.cat([getattr(self, f)] * times) for f in self.__dataclass_fields__))
+
 
 def view_target(task: TaskSpec, name: str | None = None) -> tuple[str, ViewTarget]:
     """The task's view target ``name`` with its name; ``None``: the task's first, its object."""

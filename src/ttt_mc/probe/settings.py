@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from ttt_mc.assembly.config import AugmentationConfig
+from ttt_mc.augment import AUGMENTS
 from ttt_mc.envs.factory import task_with_options
 from ttt_mc.envs.task_config import TaskConfig
 from ttt_mc.errors import UserError
@@ -45,6 +47,11 @@ class ProbeConfig:
     ttt: ProbeTTTSettings
     run: str | None
     transfer: dict[str, Any] = setting("a mapping of scene options")
+    augments: list[str] = setting(
+        f"a list of augmentations, each one of {', '.join(AUGMENTS[1:])}",
+        lambda names: all(name in AUGMENTS[1:] for name in names),
+    )
+    augmentation: AugmentationConfig  # their settings (conf/augmentation/default.yaml, training's)
     json: str | None  # a file for the tables as JSON (what python -m ttt_mc.probe.figure reads); None: print only
 
 

@@ -11,6 +11,7 @@ from ttt_mc.envs import make_env
 from ttt_mc.models import MaskedAutoencoderViT, build_mae
 from ttt_mc.models.mae import SIZES
 from ttt_mc.probe.alignment import AlignmentTrace, aligned_test_features
+from ttt_mc.probe.augmented import augmented_fit_features, augmented_row, with_views
 from ttt_mc.probe.encoders import TTTTrace, adapted_copy, run_weights, with_weights
 from ttt_mc.probe.features import FEATURES, encoder_features, pixel_features
 from ttt_mc.probe.frames import ProbeFrames, collect_probe_frames
@@ -74,13 +75,15 @@ def transfer_scores(
     frames: dict[str, ProbeFrames],
     plain_features: dict[str, dict[str, dict[str, torch.Tensor]]],
     encoders: dict[str, MaskedAutoencoderViT],
+    augmented: dict[str, dict[str, torch.Tensor]],
 ) -> tuple[dict[tuple[str, str], ProbeScores], ProbeFrames, TTTTrace | None, AlignmentTrace]:
     """Read-outs fitted on the task's scene (each encoder's ``plain_features`` of the fitting splits), scored on
     ``transfer``'s (the same episodes, shifted): what a policy head fitted before a shift reads after it. The TTT
     row adapts the packaged encoder on shifted fitting frames and feeds its shifted features to the packaged
     encoder's read-out, as deployment-time TTT feeds the policy's head; the alignment rows (cls only) feed it the
     shifted cls aligned to the plain fitting frames' moments (:mod:`ttt_mc.probe.alignment`), as ``adapt=align``
-    does."""
+    does; the augmented rows (cls) are the packaged encoder's read-outs fitted with ``augmented``'s views
+    (:mod:`ttt_mc.probe.augmented`)."""
     adapt_frames = frames_for(cfg, cfg.frames, seed=cfg.seed + 1, shifted=True)
     shifted_test = frames_for(cfg, cfg.test_frames, seed=cfg.seed + 2, shifted=True)
     packaged = packaged_row(cfg)
@@ -89,12 +92,17 @@ def transfer_scores(
     if trace is not None:
         scoring[f"{packaged} + {cfg.ttt.rounds} TTT rounds on the shifted frames"] = (packaged, adapted)
     scored = {"fit": frames["fit"], "val": frames["val"], "test": shifted_test}
-    table = {}
+    table, shifted_test_features = {}, {}
     for name, (fitted, mae) in scoring.items():
         feats = {split: plain_features[fitted][split] for split in ("fit", "val")}
-        feats["test"] = encoder_features(mae.encoder, shifted_test.pixels, autocast=cfg.autocast)
+        feats["test"] = shifted_test_features[name] = encoder_features(
+            mae.encoder, shifted_test.pixels, autocast=cfg.autocast
+        )
         for feature in FEATURES:
             table[name, feature] = probe_scores({split: f[feature] for split, f in feats.items()}, scored)
+    for augment, fits in augmented.items():
+        test_cls = shifted_test_features[packaged]["cls"]
+        table[augmented_row(packaged, augment), "cls"] = probe_scores({**fits, "test": test_cls}, with_views(scored))
     plain_pixels = torch.cat([frames["fit"].pixels, frames["val"].pixels])
     aligned, alignment = aligned_test_features(
         encoders[packaged].encoder,
@@ -114,7 +122,8 @@ def transfer_scores(
 
 def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
     """Collect frames, build the encoders (packaged, random, packaged after TTT where ``ttt.rounds`` > 0, the run's
-    where ``run`` is set), probe each feature and the raw pixels; print and return the table, and write it to ``json``
+    where ``run`` is set), probe each feature and the raw pixels (and the packaged cls read-out fitted with each of
+    ``augments``' views); print and return the table, and write it to ``json``
     where set (:mod:`ttt_mc.probe.results`; the transfer rows prefixed ``transfer:`` in the return). Callable without
     Hydra: ``run(typed_config(ProbeConfig, composed))``."""
     if cfg.threads is not None:
@@ -144,10 +153,14 @@ def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
     table, features = {}, {}
     for name, mae in encoders.items():
         feats = {split: encoder_features(mae.encoder, f.pixels, autocast=cfg.autocast) for split, f in frames.items()}
-        if cfg.transfer:  # the transfer read-outs are fitted on these
-            features[name] = feats
+        features[name] = feats  # the transfer read-outs are fitted on these
         for feature in FEATURES:
             table[name, feature] = probe_scores({s: v[feature] for s, v in feats.items()}, frames)
+    packaged_cls = {split: feats["cls"] for split, feats in features[packaged_name].items()}
+    augmented = augmented_fit_features(cfg, packaged.encoder, frames, packaged_cls)
+    for augment, fits in augmented.items():
+        scores = probe_scores({**fits, "test": packaged_cls["test"]}, with_views(frames))
+        table[augmented_row(packaged_name, augment), "cls"] = scores
     grid = cfg.pixel_grid
     table["raw pixels", f"{grid}x{grid} mean"] = probe_scores(
         {split: pixel_features(f.pixels, grid) for split, f in frames.items()}, frames
@@ -157,7 +170,7 @@ def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
         print(trace.line(cfg.ttt.rounds))
     transfer = {}
     if cfg.transfer:
-        transfer, shifted_test, shifted_trace, alignment = transfer_scores(cfg, frames, features, encoders)
+        transfer, shifted_test, shifted_trace, alignment = transfer_scores(cfg, frames, features, encoders, augmented)
         print_table(transfer, shifted_test, cfg, shifted=True)
         if shifted_trace is not None:
             print(shifted_trace.line(cfg.ttt.rounds))
