@@ -34,6 +34,8 @@ def expand(experiment: str, *overrides: str) -> tuple[object, list[list[str]]]:
         ("encoder71_reach_4m", 1, "cpu_long", {"task", "method", "seed"}),
         ("fast_reach", 1, "cpu_long", {"task", "method", "seed"}),
         ("pixel_pick", 2, "cpu_long", {"task", "method", "seed"}),
+        ("robust_reach", 2 * 3, "cpu_long", {"task", "method", "method.augment", "seed"}),
+        ("scratch_reach", 3, "cpu_long", {"task", "method", "seed"}),
     ],
 )
 def test_experiment_expands_to_its_grid(experiment, runs, scale, swept):

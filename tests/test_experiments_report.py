@@ -171,6 +171,19 @@ def test_a_patch_grid_policy_is_a_curve_of_its_own_beside_its_method(tmp_path):
     assert len(set(colors.values())) == 3
 
 
+def test_an_augmented_run_is_a_curve_of_its_own_beside_its_method(tmp_path):
+    sweep = tmp_path / "sweep"
+    for augment, final in (("none", 0.3), ("color_jitter", 0.2)):
+        run = make_run(sweep / f"augment={augment}", "mvp", 0, [final * i / 9 for i in range(10)], ttt_lr=None)
+        config = OmegaConf.load(run / "config.yaml")
+        config.method.augment = augment
+        OmegaConf.save(config, run / "config.yaml")
+    text = write_report(sweep, tmp_path / "results.md", reps=100).read_text()
+    for label, percent in (("mvp", "30.0"), ("mvp (color jitter)", "20.0")):
+        assert re.search(rf"\| franka_reach \| {re.escape(label)} \| 1 \| 80 \| {percent} \[", text)
+    assert len(set(label_colors(["mvp", "mvp (color jitter)", "ttt", "ttt (color jitter)"]).values())) == 4
+
+
 def test_episode_returns_get_a_figure_and_a_column_when_every_run_logs_them(tmp_path):
     sweep = tmp_path / "sweep"
     for seed in range(3):

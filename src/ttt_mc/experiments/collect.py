@@ -48,6 +48,7 @@ RUN_FIELDS: dict[str, Callable[[TrainConfig], object]] = {
     "object": lambda config: config.task.env.get("object"),
     "oracle_goal": lambda config: config.task.env.get("oracle_goal"),
     "image_feature": lambda config: config.ppo.image_feature,
+    "augment": lambda config: config.method.augment,
 }
 # column -> where an evaluation's summary keeps it.
 EVAL_FIELDS: dict[str, str] = {

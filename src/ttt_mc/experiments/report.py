@@ -33,7 +33,8 @@ DEFAULT_REPS, DEFAULT_SEED = 2000, 0  # the bootstrap's, as in conf/report.yaml
 COLORS = {"oracle": "tab:gray", "mvp": "tab:blue", "ttt": "tab:red"}
 LR_COLORS = ("tab:red", "tab:orange", "tab:purple", "tab:brown", "tab:pink")
 ROTATE_TICKS_ABOVE = 6  # categories in a bar panel beyond which their labels are turned
-VARIANT_COLORS = ("tab:green", "tab:olive", "tab:cyan", "black")  # oracle_goal references, patch-grid policies
+# oracle_goal references, patch-grid policies, augmented runs
+VARIANT_COLORS = ("tab:green", "tab:olive", "tab:cyan", "black", "tab:purple", "tab:brown")
 
 
 @dataclass
@@ -49,6 +50,7 @@ class Run:
     object: str | None
     oracle_goal: str | None  # the reach tasks' oracle_goal reference (in_view, hidden), None: the plain oracle
     image_feature: str | None  # what a pixel policy read (cls, patch_grid); None: the cls token or no pixels
+    augment: str | None  # the training-time augmentation (method.augment); None: none, or a run older than it
     frames: np.ndarray
     success: np.ndarray
     episode_return: np.ndarray  # mean return of the last finished training episodes (NaN where not logged)
@@ -112,6 +114,7 @@ def load_runs(rows: list[dict]) -> list[Run]:
                 object=_optional(first.get("object")),
                 oracle_goal=_optional(first.get("oracle_goal")),
                 image_feature=_optional(first.get("image_feature")),
+                augment=_optional(first.get("augment")),
                 frames=np.array([_float(row["frames"]) for row in train]),
                 success=np.array([_float(row["success_rate"]) for row in train]),
                 episode_return=np.array([_float(row.get("episode_return")) for row in train]),
@@ -131,8 +134,8 @@ def load_runs(rows: list[dict]) -> list[Run]:
 
 def method_labels(runs: list[Run]) -> dict[str, str]:
     """Run name -> curve label: the method, with the TTT learning rate when a panel holds more than one, the
-    oracle's ``oracle_goal`` reference where it has one, and "patch grid" for a policy that read every patch
-    token."""
+    oracle's ``oracle_goal`` reference where it has one, "patch grid" for a policy that read every patch token,
+    and the training-time augmentation of a run trained with one."""
     lrs: dict[str, set] = defaultdict(set)
     for run in runs:
         if run.ttt_lr is not None:
@@ -143,6 +146,8 @@ def method_labels(runs: list[Run]) -> dict[str, str]:
             return f"{run.method} (goal {run.oracle_goal.replace('_', ' ')})"
         if run.image_feature == "patch_grid":
             return f"{run.method} (patch grid)"
+        if run.augment not in (None, "none"):
+            return f"{run.method} ({run.augment.replace('_', ' ')})"
         if run.ttt_lr is not None and len(lrs[run.setting]) > 1:
             return f"{run.method} (lr {run.ttt_lr:g})"
         return run.method
@@ -157,12 +162,12 @@ def _order(label: str) -> tuple[int, str]:
 
 def label_colors(labels: Iterable[str]) -> dict[str, str]:
     """One colour per curve label, the same in every figure: fixed per method, one per TTT learning rate and
-    per oracle reference and patch-grid policy."""
+    per oracle reference, patch-grid policy and augmented run."""
     colors, lr_spare, variant_spare = {}, iter(LR_COLORS), iter(VARIANT_COLORS)
     for index, label in enumerate(sorted(set(labels), key=_order)):
         if "(lr" in label:
             colors[label] = next(lr_spare, f"C{index % 10}")
-        elif "(goal" in label or "(patch grid" in label:
+        elif " (" in label:  # an oracle reference, a patch-grid policy, an augmented run
             colors[label] = next(variant_spare, f"C{index % 10}")
         else:
             colors[label] = COLORS.get(label.split(" ")[0], f"C{index % 10}")
