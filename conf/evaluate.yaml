@@ -30,6 +30,7 @@ adapt:                # deployment-time TTT: adapt=off | episodic | online | ali
   steps: 1            # gradient steps per adaptation
   batch_size: 32      # the rest as method.ttt's: adapt.lr=..., adapt.trainable=norms, adapt.anchor=weights, ...
   moments_episodes: 20  # align on a run folder without feature_moments.pt: plain-scene episodes of its policy give them
+  align_reset: round  # align: forget the deployment scene at each round (round) or carry it over (never, as online)
 gif:
   enabled: true       # one episode of env 0: wrist view beside the overview camera (gif=false: none)
   size: 128           # pixels per view

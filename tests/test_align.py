@@ -115,6 +115,22 @@ def test_deployment_recolors_what_the_extractor_hands_the_policy_and_resets_per_
     assert torch.allclose(extractor(shifted), raw), "closed: no hook"
 
 
+def test_deployment_that_never_resets_carries_its_statistics_over_the_rounds():
+    extractor = FrozenFeatureExtractor(tiny_mae().encoder, autocast=False)
+    target = FeatureMoments.of(extractor(frames(40, seed=0)))
+    shifted = frames(40, seed=1, dim=0.4)
+    raw = extractor(shifted)
+    settings = TTTSettings.paper(align_prior=0)
+    adapter = DeploymentAlignment(extractor, target, "recolor", 40, every=1, window=8, settings=settings, reset="never")
+    adapter.observe({"pixels": shifted})
+    aligned = extractor(shifted)
+    adapter.episode_start(np.arange(3))  # not a synchronous round, and no matter: nothing is reset
+    assert torch.equal(extractor(shifted), aligned) and not torch.allclose(aligned, raw)
+    adapter.close()
+    with pytest.raises(ValueError, match=r"reset='episode': expected one of round, never"):
+        DeploymentAlignment(extractor, target, "recolor", 40, every=1, window=8, settings=settings, reset="episode")
+
+
 def test_deployment_gradient_restores_the_trained_encoder_each_round():
     mae = tiny_mae()
     extractor = FrozenFeatureExtractor(mae.encoder, autocast=False)
@@ -194,6 +210,9 @@ def test_evaluate_align_on_a_run_without_moments_computes_them_and_says_so(recor
     assert "has no" not in capsys.readouterr().out, "the second evaluation reads the moments computed by the first"
     summary = json.loads((folder / "eval" / "episode_length-6_adapt-align-gradient.json").read_text())
     assert summary["adapt_updates"] == 3 and summary["adapt_loss_mean"] > 0
+    assert main([f"run={folder}", *quick, "adapt=align", "adapt.align_reset=never"]) == 0
+    summary = json.loads((folder / "eval" / "episode_length-6_adapt-align-recolor-reset-never.json").read_text())
+    assert summary["adapt"]["align_reset"] == "never" and summary["adapt_updates"] == 6
 
 
 @pytest.mark.parametrize(
@@ -203,6 +222,7 @@ def test_evaluate_align_on_a_run_without_moments_computes_them_and_says_so(recor
         (["adapt=align", "adapt.align_prior=-1"], "adapt.align_prior=-1: expected an integer >= 0"),
         (["adapt=align", "adapt.align_queue=0"], "adapt.align_queue=0: expected a positive integer"),
         (["adapt=align", "adapt.moments_episodes=0"], "adapt.moments_episodes=0: expected a positive integer"),
+        (["adapt=align", "adapt.align_reset=episode"], "adapt.align_reset='episode': expected one of round, never"),
     ],
 )
 def test_bad_alignment_values_are_named(recorded_run, capsys, args, message):

@@ -10,8 +10,11 @@ Two variants (``adapt.align``):
   every ``every`` env steps, ``steps`` steps on random batches of the last ``window`` frames, with a queue of
   earlier features.
 
-Both reset at every episode round, as ``adapt=episodic`` does: the trained weights, a fresh optimizer and empty
-statistics; all envs of the batch start together (``run_episodes(..., synchronous=True)``).
+Both reset at every episode round by default (``reset="round"``), as ``adapt=episodic`` does: the trained weights, a
+fresh optimizer and empty statistics; all envs of the batch start together (``run_episodes(..., synchronous=True)``).
+With ``reset="never"`` what they learnt of the deployment scene carries over from round to round, as ``adapt=online``
+and TTT++'s test stream do: the episodes of a round all start from the same pose, so statistics of one round's first
+steps describe the start of an episode, not the frames a whole episode shows (the training moments' mix).
 """
 
 from __future__ import annotations
@@ -29,6 +32,9 @@ from ttt_mc.align.recolor import Recolor
 from ttt_mc.models.policy import FrozenFeatureExtractor
 from ttt_mc.ttt.deployment import check_pacing
 from ttt_mc.ttt.settings import ALIGN_VARIANTS, TTTSettings
+
+ROUND, NEVER = "round", "never"
+ALIGN_RESETS = (ROUND, NEVER)  # when the alignment forgets the deployment scene: at every round of episodes, or never
 
 
 class DeploymentAlignment:
@@ -50,9 +56,12 @@ class DeploymentAlignment:
         autocast: bool = True,
         seed: int = 0,
         pixel_key: str = "pixels",
+        reset: str = ROUND,
     ) -> None:
         if variant not in ALIGN_VARIANTS:
             raise ValueError(f"unknown feature alignment {variant!r}; expected one of {ALIGN_VARIANTS}")
+        if reset not in ALIGN_RESETS:
+            raise ValueError(f"reset={reset!r}: expected one of {', '.join(ALIGN_RESETS)}")
         check_pacing(every, window, num_envs)
         if extractor.feature != "cls":
             raise ValueError(f"adapt=align aligns the cls feature; this policy reads {extractor.feature!r}")
@@ -60,7 +69,7 @@ class DeploymentAlignment:
         if target.dim != width:
             raise ValueError(f"the feature moments are {target.dim}-dimensional, the encoder's cls feature {width}")
         self.extractor, self.target, self.variant, self.num_envs = extractor, target, variant, num_envs
-        self.every, self.pixel_key, self.settings = every, pixel_key, settings
+        self.every, self.pixel_key, self.settings, self.reset = every, pixel_key, settings, reset
         self.losses: list[float] = []
         self.frames: deque[torch.Tensor] = deque(maxlen=window)
         self.steps_seen = 0
@@ -77,7 +86,10 @@ class DeploymentAlignment:
         return features if self._observing else self.recolor(features)
 
     def episode_start(self, env_ids: np.ndarray) -> None:
-        """A new round: back to the trained encoder and no statistics (all envs start together)."""
+        """A new round: back to the trained encoder and no statistics (all envs start together); with
+        ``reset="never"``, nothing."""
+        if self.reset == NEVER:
+            return
         if len(env_ids) != self.num_envs:
             raise RuntimeError(
                 f"feature alignment resets what all {self.num_envs} envs share, but only envs {env_ids.tolist()} "

@@ -134,6 +134,7 @@ def alignment_adapter(
         settings=adapt,
         autocast=autocast,
         seed=settings.seed,
+        reset=adapt.align_reset,
     )
 
 

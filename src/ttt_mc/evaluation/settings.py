@@ -16,6 +16,7 @@ from typing import Any
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import OverrideParseException
 
+from ttt_mc.align.deployment import ALIGN_RESETS, NEVER
 from ttt_mc.errors import UserError
 from ttt_mc.ttt.deployment import ADAPT_MODES as TTT_MODES
 from ttt_mc.ttt.settings import TTTSettings
@@ -41,12 +42,14 @@ class AdaptSettings(TTTSettings):
     (:class:`ttt_mc.align.DeploymentAlignment`, its variant ``align``); ``mode=off`` never adapts. The other
     fields are TTT's own (``conf/ttt/paper.yaml``, the variants and alignment's included); deployment paces itself
     in env steps (``every``) on its last ``window`` frames (``every_k`` is training's). ``moments_episodes``: for a
-    run folder without the training features' moments, how many plain-scene episodes of its policy give them."""
+    run folder without the training features' moments, how many plain-scene episodes of its policy give them.
+    ``align_reset``: when alignment forgets what it learnt of the deployment scene, at each round or never."""
 
     mode: str = one_of(ADAPT_MODES)
     every: int = count()
     window: int = count()
     moments_episodes: int = count()
+    align_reset: str = one_of(ALIGN_RESETS)
 
 
 @dataclass(kw_only=True)
@@ -104,7 +107,9 @@ class EvaluateSettings:
         if self.name is not None:
             return str(self.name)
         parts = [f"{key}-{value}" for key, value in sorted(self.scene.items())] or ["default"]
-        mode = f"{ALIGN}-{self.adapt.align}" if self.adapt.mode == ALIGN else self.adapt.mode
+        mode = self.adapt.mode
+        if mode == ALIGN:
+            mode = f"{ALIGN}-{self.adapt.align}" + ("-reset-never" if self.adapt.align_reset == NEVER else "")
         parts.append("scripted" if self.policy == "scripted" else f"adapt-{mode}")
         return "_".join(parts)
 
