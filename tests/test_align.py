@@ -58,6 +58,23 @@ def test_recolor_maps_a_shifted_batch_onto_the_train_moments():
     assert not torch.allclose(FeatureMoments.of(shifted).mean, train.mean, atol=0.5)
 
 
+def test_the_diagonal_recolor_matches_each_features_mean_and_variance_and_keeps_its_correlations():
+    train = FeatureMoments.of(gaussian(500, seed=0))
+    shifted = gaussian(300, seed=1, scale=0.3, shift=4.0)
+    recolor = Recolor(train, prior_frames=0, diagonal=True)
+    recolor.observe(shifted)
+    mapped = FeatureMoments.of(recolor(shifted))
+    assert torch.allclose(mapped.mean, train.mean, atol=1e-8)
+    assert torch.allclose(mapped.cov.diagonal(), train.cov.diagonal(), atol=1e-8)
+
+    def correlation(cov):
+        std = cov.diagonal().sqrt()
+        return cov / torch.outer(std, std)
+
+    assert torch.allclose(correlation(mapped.cov), correlation(FeatureMoments.of(shifted).cov), atol=1e-8)
+    assert not torch.allclose(mapped.cov, train.cov, atol=1e-2), "the off-diagonal moments are not matched"
+
+
 def test_recolor_shrinks_its_first_estimates_toward_the_train_moments():
     train = FeatureMoments.of(gaussian(500, seed=0))
     shifted = gaussian(4, seed=1, shift=3.0)
@@ -94,13 +111,14 @@ def test_the_gradient_variant_lowers_the_alignment_loss_on_the_layernorms_only()
     assert len(alignment.queue) == 32
 
 
-def test_deployment_recolors_what_the_extractor_hands_the_policy_and_resets_per_round():
+@pytest.mark.parametrize("variant", ["recolor", "recolor_diagonal"])
+def test_deployment_recolors_what_the_extractor_hands_the_policy_and_resets_per_round(variant):
     mae = tiny_mae()
     extractor = FrozenFeatureExtractor(mae.encoder, autocast=False)
     plain, shifted = frames(40, seed=0), frames(40, seed=1, dim=0.4)
     target = FeatureMoments.of(extractor(plain))
     settings = TTTSettings.paper(align_prior=0)
-    adapter = DeploymentAlignment(extractor, target, "recolor", 40, every=1, window=8, settings=settings)
+    adapter = DeploymentAlignment(extractor, target, variant, 40, every=1, window=8, settings=settings)
     raw = extractor(shifted)
     adapter.observe({"pixels": shifted})
     aligned = FeatureMoments.of(extractor(shifted))
@@ -218,7 +236,10 @@ def test_evaluate_align_on_a_run_without_moments_computes_them_and_says_so(recor
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["adapt=align", "adapt.align=whiten"], "adapt.align='whiten': expected one of recolor, gradient"),
+        (
+            ["adapt=align", "adapt.align=whiten"],
+            "adapt.align='whiten': expected one of recolor, recolor_diagonal, gradient",
+        ),
         (["adapt=align", "adapt.align_prior=-1"], "adapt.align_prior=-1: expected an integer >= 0"),
         (["adapt=align", "adapt.align_queue=0"], "adapt.align_queue=0: expected a positive integer"),
         (["adapt=align", "adapt.moments_episodes=0"], "adapt.moments_episodes=0: expected a positive integer"),

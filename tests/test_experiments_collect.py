@@ -140,3 +140,16 @@ def test_cli_bad_input_is_one_line_with_status_2(tmp_path, monkeypatch, capsys, 
     err = capsys.readouterr().err
     assert stopped.value.code == 2 and err.startswith("error: ") and err.count("\n") == 1
     assert message in err and list(tmp_path.iterdir()) == []
+
+
+def test_an_alignment_is_labelled_by_its_variant_and_the_settings_that_tell_alignments_apart():
+    from ttt_mc.experiments.collect import adapt_label
+
+    recolor = {"mode": "align", "align": "recolor", "align_prior": 256, "every": 10}
+    assert adapt_label(recolor) == "align recolor prior 256"  # a summary older than align_reset: reset every round
+    assert adapt_label({**recolor, "align_reset": "round"}) == "align recolor prior 256"
+    assert adapt_label({**recolor, "align": "recolor_diagonal", "align_reset": "never"}) == (
+        "align recolor_diagonal prior 256 never reset"
+    )
+    assert adapt_label({**recolor, "align": "gradient"}) == "align gradient"
+    assert adapt_label({"mode": "episodic", "every": 10}) == "episodic" and adapt_label(None) is None

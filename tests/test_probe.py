@@ -246,7 +246,7 @@ def test_a_transfer_to_the_plain_scene_scores_as_the_plain_probe_and_a_shift_add
     assert "franka_reach (lighting=dim), 32 px: 64 test frames" in out and "read-outs fitted on the plain scene" in out
     assert ("transfer: builtin + 1 TTT rounds on the shifted frames", "cls") in shifted
     assert shifted["transfer: builtin", "cls"] != shifted["builtin", "cls"]  # the dim frames read otherwise
-    for variant in ("recolor", "gradient"):
+    for variant in ("recolor", "recolor_diagonal", "gradient"):
         assert (f"transfer: builtin + feature alignment ({variant}) to the plain frames' moments", "cls") in shifted
     assert "feature alignment: moment distance of the shifted test cls to the plain fitting frames': none" in out
     with pytest.raises(UserError, match=r"task.env \+ transfer: unknown lighting 'purple'"):
@@ -288,13 +288,14 @@ def test_the_alignment_rows_bring_the_shifted_moments_to_the_plain_ones_and_leav
     ttt = probe_config("ttt.rounds=2", "ttt.steps=3", "ttt.batch_size=16", "ttt.optimizer=adam", "ttt.lr=1e-2").ttt
     rows, trace = aligned_test_features(mae.encoder, plain, shifted, shifted, dataclasses.replace(ttt, align_prior=0),
                                         autocast=False)  # fmt: skip
-    assert set(rows) == {"recolor", "gradient"} and all(z.shape == (64, 32) for z in rows.values())
+    assert set(rows) == {"recolor", "recolor_diagonal", "gradient"} and all(z.shape == (64, 32) for z in rows.values())
     assert trace.distances["recolor"] < 1e-3 * trace.distances["none"], "re-coloured on their own moments: exact"
+    assert trace.distances["recolor"] < trace.distances["recolor_diagonal"] < trace.distances["none"]
     assert trace.distances["gradient"] < trace.distances["none"] and trace.weight_change > 0
     assert all(torch.equal(before[k], v) for k, v in mae.encoder.state_dict().items()), "a copy adapted"
     rows, trace = aligned_test_features(mae.encoder, plain, shifted, shifted, dataclasses.replace(ttt, rounds=0),
                                         autocast=False)  # fmt: skip
-    assert set(rows) == {"recolor"} and trace.first_loss is None and "gradient" not in trace.line()
+    assert set(rows) == {"recolor", "recolor_diagonal"} and trace.first_loss is None and "gradient" not in trace.line()
 
 
 def test_the_probe_reads_a_pick_tasks_object_and_refuses_a_target_the_task_lacks(capsys):

@@ -19,6 +19,7 @@ anchor_weight: 1.0  # the anchor term's weight (weights + sgd: keep lr x anchor_
 # Feature alignment (ttt_mc.align; deployment's adapt=align, the transfer probe's alignment rows): the cls feature
 # the policy reads held to the training frames' mean and covariance, with the optimizer, lr, steps and batch above
 align: recolor      # recolor: whiten with the running test moments, colour with the training ones (no gradient)
+                    # | recolor_diagonal: the same with the variances alone (per feature, as AdaBN)
                     # | gradient: TTT++'s mean + covariance loss on the encoder's LayerNorms
 align_prior: 256    # recolor: the training moments count as this many frames in the running test estimates
 align_queue: 256    # gradient: the last N features (detached) beside each batch's in its moments, as TTT++'s queue

@@ -2,10 +2,10 @@
 
 Two variants (``adapt.align``):
 
-- ``recolor``: no gradient. Each step's features of the running episodes update running test moments
-  (:class:`~ttt_mc.align.recolor.Recolor`), and a forward hook on the policy's feature extractor re-colours what it
-  hands the projector. The extractor runs twice a step for it (once for the statistics of the running episodes'
-  rows, once for the policy).
+- ``recolor`` (``recolor_diagonal``: the variances alone): no gradient. Each step's features of the running
+  episodes update running test moments (:class:`~ttt_mc.align.recolor.Recolor`), and a forward hook on the
+  policy's feature extractor re-colours what it hands the projector. The extractor runs twice a step for it (once
+  for the statistics of the running episodes' rows, once for the policy).
 - ``gradient``: TTT++'s loss on the encoder's block LayerNorms (:class:`~ttt_mc.align.gradient.NormAlignment`),
   every ``every`` env steps, ``steps`` steps on random batches of the last ``window`` frames, with a queue of
   earlier features.
@@ -33,6 +33,7 @@ from ttt_mc.models.policy import FrozenFeatureExtractor
 from ttt_mc.ttt.deployment import check_pacing
 from ttt_mc.ttt.settings import ALIGN_VARIANTS, TTTSettings
 
+RECOLOR, RECOLOR_DIAGONAL = "recolor", "recolor_diagonal"
 ROUND, NEVER = "round", "never"
 ALIGN_RESETS = (ROUND, NEVER)  # when the alignment forgets the deployment scene: at every round of episodes, or never
 
@@ -74,7 +75,8 @@ class DeploymentAlignment:
         self.frames: deque[torch.Tensor] = deque(maxlen=window)
         self.steps_seen = 0
         self.generator = torch.Generator().manual_seed(int(seed))
-        self.recolor = Recolor(target, settings.align_prior) if variant == "recolor" else None
+        recolors = variant.startswith(RECOLOR)
+        self.recolor = Recolor(target, settings.align_prior, diagonal=variant == RECOLOR_DIAGONAL) if recolors else None
         self.alignment = None
         if variant == "gradient":
             self.alignment = NormAlignment(extractor.encoder, target, settings, settings.align_queue, autocast)

@@ -10,6 +10,10 @@ first frames: the training moments count as ``prior_frames`` frames,
 with n frames observed, m their mean, S their scatter about m and k = ``prior_frames``. At n = 0 the map is the
 identity; as n grows past k it tends to the frames' own moments, onto which it maps them exactly (k = 0 and n > D:
 a batch comes out with the training mean and covariance, up to the eigenvalue floor).
+
+``diagonal=True`` keeps only the variances (z -> sigma_train / sigma_test * (z - mu_test) + mu_train, per feature,
+as AdaBN re-standardises): D numbers to estimate instead of D (D + 1) / 2, for test frames too few or too alike
+(one round of episodes from one start pose) to estimate a 192 x 192 covariance well.
 """
 
 from __future__ import annotations
@@ -29,14 +33,21 @@ def symmetric_power(matrix: torch.Tensor, power: float) -> torch.Tensor:
     return (vectors * values.pow(power)) @ vectors.T
 
 
+def diagonal_power(matrix: torch.Tensor, power: float) -> torch.Tensor:
+    """The diagonal matrix of ``matrix``'s diagonal ** ``power``, floored as :func:`symmetric_power` floors."""
+    values = matrix.diagonal()
+    values = values.clamp(min=EIGENVALUE_FLOOR * max(float(values.max()), 0.0) + torch.finfo(values.dtype).tiny)
+    return torch.diag(values.pow(power))
+
+
 class Recolor:
     """The re-colouring of features (N, D) toward ``train``'s moments, with running test moments (module doc)."""
 
-    def __init__(self, train: FeatureMoments, prior_frames: int) -> None:
+    def __init__(self, train: FeatureMoments, prior_frames: int, diagonal: bool = False) -> None:
         if isinstance(prior_frames, bool) or not isinstance(prior_frames, int) or prior_frames < 0:
             raise ValueError(f"prior_frames must be an integer >= 0, got {prior_frames!r}")
-        self.train, self.prior_frames = train, prior_frames
-        self.train_root = symmetric_power(train.cov, 0.5)
+        self.train, self.prior_frames, self.diagonal = train, prior_frames, diagonal
+        self.train_root = diagonal_power(train.cov, 0.5) if diagonal else symmetric_power(train.cov, 0.5)
         self.reset()
 
     def reset(self) -> None:
@@ -74,7 +85,8 @@ class Recolor:
             if moments is None:
                 return None
             mean, cov = moments
-            self._map = (self.train_root @ symmetric_power(cov, -0.5), mean)
+            power = diagonal_power if self.diagonal else symmetric_power
+            self._map = (self.train_root @ power(cov, -0.5), mean)
         return self._map
 
     def __call__(self, features: torch.Tensor) -> torch.Tensor:

@@ -24,8 +24,10 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from ttt_mc._io import atomic_write_bytes
+from ttt_mc.align.deployment import NEVER
 from ttt_mc.assembly.config import TrainConfig, total_iterations
 from ttt_mc.assembly.run_dir import CONFIG_FILE, EVAL_DIR, METRICS_FILE, RunDir
+from ttt_mc.evaluation.settings import ALIGN
 
 TIDY_FILE = "results.csv"
 # column -> the value in a run's typed config.
@@ -60,6 +62,18 @@ EVAL_FIELDS: dict[str, str] = {
 }
 SKIPPED_SUMMARY_KEYS = ("task_config", "task", "files")  # the full task config and the files written
 SUMMARY_SUFFIX = ".json"
+
+
+def adapt_label(adapt: dict | None) -> str | None:
+    """The adaptation an evaluation ran with (its summary's ``adapt``): the mode, and for feature alignment its
+    variant with the settings that tell alignments apart (``align recolor prior 256``, ``... never reset`` where it
+    carried its statistics over the rounds; a summary older than ``align_reset`` reset at every round)."""
+    if not isinstance(adapt, dict) or adapt.get("mode") != ALIGN:
+        return None if not isinstance(adapt, dict) else adapt.get("mode")
+    label = f"{ALIGN} {adapt.get('align')}"
+    if str(adapt.get("align")).startswith("recolor"):
+        label += f" prior {adapt.get('align_prior')}"
+    return label + (" never reset" if adapt.get("align_reset") == NEVER else "")
 
 
 def find_runs(sweep: str | Path) -> list[Path]:
@@ -129,6 +143,7 @@ def evaluations(run_dir: Path) -> list[dict[str, object]]:
         summary = json.loads(path.read_text())
         record: dict[str, object] = {"eval": path.stem}
         record.update({column: _select(summary, key) for column, key in EVAL_FIELDS.items()})
+        record["adapt"] = adapt_label(summary.get("adapt"))
         measures = {key: value for key, value in summary.items() if key not in SKIPPED_SUMMARY_KEYS}
         for key, value in _flat(measures).items():
             if key not in EVAL_FIELDS.values():

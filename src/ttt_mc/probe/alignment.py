@@ -21,7 +21,7 @@ from ttt_mc.models import ViTEncoder, encoder_autocast, normalize_pixels
 from ttt_mc.probe.encoders import weight_change
 from ttt_mc.probe.settings import ProbeTTTSettings
 
-RECOLOR, GRADIENT = "recolor", "gradient"
+RECOLOR, RECOLOR_DIAGONAL, GRADIENT = "recolor", "recolor_diagonal", "gradient"
 
 
 @torch.no_grad()
@@ -74,13 +74,16 @@ def aligned_test_features(
     autocast: bool,
     seed: int = 0,
 ) -> tuple[dict[str, torch.Tensor], AlignmentTrace]:
-    """{variant: the shifted test frames' cls after the final norm (N, D)} for recolor and (``ttt.rounds`` > 0)
-    the gradient variant, and the trace; ``encoder`` itself is left as it was."""
+    """{variant: the shifted test frames' cls after the final norm (N, D)} for recolor, recolor_diagonal and
+    (``ttt.rounds`` > 0) the gradient variant, and the trace; ``encoder`` itself is left as it was."""
     target = FeatureMoments.of(cls_before_norm(encoder, plain_pixels, autocast=autocast))
     test = cls_before_norm(encoder, test_pixels, autocast=autocast)
-    recolor = Recolor(target, ttt.align_prior)
-    recolor.observe(cls_before_norm(encoder, adapt_pixels, autocast=autocast))
-    rows = {RECOLOR: recolor(test)}
+    adapt_cls = cls_before_norm(encoder, adapt_pixels, autocast=autocast)
+    rows = {}
+    for variant in (RECOLOR, RECOLOR_DIAGONAL):
+        recolor = Recolor(target, ttt.align_prior, diagonal=variant == RECOLOR_DIAGONAL)
+        recolor.observe(adapt_cls)
+        rows[variant] = recolor(test)
     losses, moved = [], None
     if ttt.rounds > 0:
         adapted = copy.deepcopy(encoder)

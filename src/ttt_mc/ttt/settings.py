@@ -15,7 +15,8 @@ from ttt_mc.typed_config import count, count_or, learning_rate, one_of, setting,
 OPTIMIZERS = ("sgd", "adam", "adamw")
 TRAINABLE = ("all", "norms", "last_blocks")
 ANCHORS = ("none", "weights", "features")
-ALIGN_VARIANTS = ("recolor", "gradient")  # feature alignment (ttt_mc.align): gradient-free, or TTT++'s loss
+# feature alignment (ttt_mc.align): gradient-free (the full covariance, or the variances alone), or TTT++'s loss
+ALIGN_VARIANTS = ("recolor", "recolor_diagonal", "gradient")
 MAX_ANCHOR_WEIGHT = 1e6  # an anchor_weight beyond this is a typo
 EPOCH = "epoch"  # steps: one pass over the frames a round trains on
 
