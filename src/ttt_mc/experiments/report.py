@@ -31,6 +31,7 @@ from ttt_mc.training.summary import method_rank
 
 DEFAULT_REPS, DEFAULT_SEED = 2000, 0  # the bootstrap's, as in conf/report.yaml
 COLORS = {"oracle": "tab:gray", "mvp": "tab:blue", "ttt": "tab:red"}
+ADAPT_HATCHES = ("//", "\\\\", "xx", "..", "++", "--")  # one per adapt mode of a figure (off: none)
 LR_COLORS = ("tab:red", "tab:orange", "tab:purple", "tab:brown", "tab:pink")
 ROTATE_TICKS_ABOVE = 6  # categories in a bar panel beyond which their labels are turned
 # oracle_goal references, patch-grid policies, augmented runs
@@ -450,8 +451,8 @@ class Report:
         self.image(self.shift_figure(field, tasks, estimates, returns), figure, title)
         self.lines += [
             "Bars: IQM across seeds of each policy's evaluation success rate (top) and mean episode return "
-            "(bottom), with 95 % stratified-bootstrap intervals; hatched bars adapt the encoder at deployment "
-            "(`adapt`).",
+            "(bottom), with 95 % stratified-bootstrap intervals; hatched bars adapt at deployment, one hatch per "
+            "`adapt` mode.",
             "",
         ]
         rows = [
@@ -498,7 +499,9 @@ class Report:
         for column, task in enumerate(tasks):
             cells = [key[1:] for key in success if key[0] == task]
             categories = sorted({value for value, _, _ in cells}, key=lambda c: (c != "none", c))
-            series = sorted({(label, adapt) for _, label, adapt in cells}, key=lambda s: (_order(s[0]), s[1] != "off"))
+            series = sorted(
+                {(label, adapt) for _, label, adapt in cells}, key=lambda s: (_order(s[0]), s[1] != "off", s[1])
+            )
             for row, (values, percent) in enumerate(((success, True), (returns, False))):
                 ax = axes[row * len(tasks) + column]
                 mine = {key[1:]: est for key, est in values.items() if key[0] == task}
@@ -523,10 +526,13 @@ class Report:
         percent: bool,
         legend: bool,
     ):
-        """Grouped bars: one group per category, one bar per (label, adapt) series, 95 % intervals as errors;
-        success in percent (``percent``) or mean return; the legend (``legend``) beside the axes."""
+        """Grouped bars: one group per category, one bar per (label, adapt) series, 95 % intervals as errors, a
+        hatch per adapt mode (none for off); success in percent (``percent``) or mean return; the legend
+        (``legend``) beside the axes."""
         width = 0.8 / len(series)
         scale = 100.0 if percent else 1.0
+        adapted = [mode for mode in dict.fromkeys(adapt for _, adapt in series) if mode != "off"]
+        hatches = {mode: ADAPT_HATCHES[index % len(ADAPT_HATCHES)] for index, mode in enumerate(adapted)}
         for index, (label, adapt) in enumerate(series):
             found = [estimates.get((category, label, adapt)) for category in categories]
             heights = [np.nan if est is None else scale * est.value for est in found]
@@ -539,7 +545,7 @@ class Report:
                 yerr=[below, above],
                 capsize=3,
                 color=self.colors[label],
-                hatch="//" if adapt != "off" else None,
+                hatch=hatches.get(adapt),
                 edgecolor="white",
                 label=f"{label}, adapt={adapt}",
             )
