@@ -100,9 +100,9 @@ def transfer_scores(
         )
         for feature in FEATURES:
             table[name, feature] = probe_scores({split: f[feature] for split, f in feats.items()}, scored)
+    shifted_cls = shifted_test_features[packaged]["cls"]
     for augment, fits in augmented.items():
-        test_cls = shifted_test_features[packaged]["cls"]
-        table[augmented_row(packaged, augment), "cls"] = probe_scores({**fits, "test": test_cls}, with_views(scored))
+        table[augmented_row(packaged, augment), "cls"] = probe_scores({**fits, "test": shifted_cls}, with_views(scored))
     plain_pixels = torch.cat([frames["fit"].pixels, frames["val"].pixels])
     aligned, alignment = aligned_test_features(
         encoders[packaged].encoder,
@@ -123,9 +123,9 @@ def transfer_scores(
 def run(cfg: ProbeConfig) -> dict[tuple[str, str], ProbeScores]:
     """Collect frames, build the encoders (packaged, random, packaged after TTT where ``ttt.rounds`` > 0, the run's
     where ``run`` is set), probe each feature and the raw pixels (and the packaged cls read-out fitted with each of
-    ``augments``' views); print and return the table, and write it to ``json``
-    where set (:mod:`ttt_mc.probe.results`; the transfer rows prefixed ``transfer:`` in the return). Callable without
-    Hydra: ``run(typed_config(ProbeConfig, composed))``."""
+    ``augments``' views); print and return the table, and write it to ``json`` where set
+    (:mod:`ttt_mc.probe.results`; the transfer rows prefixed ``transfer:`` in the return). Callable without Hydra:
+    ``run(typed_config(ProbeConfig, composed))``."""
     if cfg.threads is not None:
         torch.set_num_threads(int(cfg.threads))
     scene_options(cfg, shifted=True)  # a wrong scene or target fails before any work
