@@ -13,8 +13,7 @@ Two variants (``adapt.align``):
 Both reset at every episode round by default (``reset="round"``), as ``adapt=episodic`` does: the trained weights, a
 fresh optimizer and empty statistics; all envs of the batch start together (``run_episodes(..., synchronous=True)``).
 With ``reset="never"`` what they learnt of the deployment scene carries over from round to round, as ``adapt=online``
-and TTT++'s test stream do: the episodes of a round all start from the same pose, so statistics of one round's first
-steps describe the start of an episode, not the frames a whole episode shows (the training moments' mix).
+and TTT++'s test stream do.
 """
 
 from __future__ import annotations
@@ -31,9 +30,8 @@ from ttt_mc.align.moments import FeatureMoments
 from ttt_mc.align.recolor import Recolor
 from ttt_mc.models.policy import FrozenFeatureExtractor
 from ttt_mc.ttt.deployment import check_pacing
-from ttt_mc.ttt.settings import ALIGN_VARIANTS, TTTSettings
+from ttt_mc.ttt.settings import ALIGN_VARIANTS, GRADIENT, RECOLOR_DIAGONAL, RECOLOR_VARIANTS, TTTSettings
 
-RECOLOR, RECOLOR_DIAGONAL = "recolor", "recolor_diagonal"
 ROUND, NEVER = "round", "never"
 ALIGN_RESETS = (ROUND, NEVER)  # when the alignment forgets the deployment scene: at every round of episodes, or never
 
@@ -75,10 +73,11 @@ class DeploymentAlignment:
         self.frames: deque[torch.Tensor] = deque(maxlen=window)
         self.steps_seen = 0
         self.generator = torch.Generator().manual_seed(int(seed))
-        recolors = variant.startswith(RECOLOR)
-        self.recolor = Recolor(target, settings.align_prior, diagonal=variant == RECOLOR_DIAGONAL) if recolors else None
+        self.recolor = None
+        if variant in RECOLOR_VARIANTS:
+            self.recolor = Recolor(target, settings.align_prior, diagonal=variant == RECOLOR_DIAGONAL)
         self.alignment = None
-        if variant == "gradient":
+        if variant == GRADIENT:
             self.alignment = NormAlignment(extractor.encoder, target, settings, settings.align_queue, autocast)
             self.trained_encoder = copy.deepcopy(extractor.encoder.state_dict())
         self._observing = False

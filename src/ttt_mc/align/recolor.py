@@ -46,8 +46,9 @@ class Recolor:
     def __init__(self, train: FeatureMoments, prior_frames: int, diagonal: bool = False) -> None:
         if isinstance(prior_frames, bool) or not isinstance(prior_frames, int) or prior_frames < 0:
             raise ValueError(f"prior_frames must be an integer >= 0, got {prior_frames!r}")
-        self.train, self.prior_frames, self.diagonal = train, prior_frames, diagonal
-        self.train_root = diagonal_power(train.cov, 0.5) if diagonal else symmetric_power(train.cov, 0.5)
+        self.train, self.prior_frames = train, prior_frames
+        self._power = diagonal_power if diagonal else symmetric_power
+        self.train_root = self._power(train.cov, 0.5)
         self.reset()
 
     def reset(self) -> None:
@@ -85,8 +86,7 @@ class Recolor:
             if moments is None:
                 return None
             mean, cov = moments
-            power = diagonal_power if self.diagonal else symmetric_power
-            self._map = (self.train_root @ power(cov, -0.5), mean)
+            self._map = (self.train_root @ self._power(cov, -0.5), mean)
         return self._map
 
     def __call__(self, features: torch.Tensor) -> torch.Tensor:

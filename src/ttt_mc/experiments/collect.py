@@ -28,6 +28,7 @@ from ttt_mc.align.deployment import NEVER
 from ttt_mc.assembly.config import TrainConfig, total_iterations
 from ttt_mc.assembly.run_dir import CONFIG_FILE, EVAL_DIR, METRICS_FILE, RunDir
 from ttt_mc.evaluation.settings import ALIGN
+from ttt_mc.ttt.settings import RECOLOR_VARIANTS
 
 TIDY_FILE = "results.csv"
 # column -> the value in a run's typed config.
@@ -68,10 +69,12 @@ def adapt_label(adapt: dict | None) -> str | None:
     """The adaptation an evaluation ran with (its summary's ``adapt``): the mode, and for feature alignment its
     variant with the settings that tell alignments apart (``align recolor prior 256``, ``... never reset`` where it
     carried its statistics over the rounds; a summary older than ``align_reset`` reset at every round)."""
-    if not isinstance(adapt, dict) or adapt.get("mode") != ALIGN:
-        return None if not isinstance(adapt, dict) else adapt.get("mode")
+    if not isinstance(adapt, dict):
+        return None
+    if adapt.get("mode") != ALIGN:
+        return adapt.get("mode")
     label = f"{ALIGN} {adapt.get('align')}"
-    if str(adapt.get("align")).startswith("recolor"):
+    if adapt.get("align") in RECOLOR_VARIANTS:
         label += f" prior {adapt.get('align_prior')}"
     return label + (" never reset" if adapt.get("align_reset") == NEVER else "")
 

@@ -20,8 +20,7 @@ from ttt_mc.align.gradient import moment_distance
 from ttt_mc.models import ViTEncoder, encoder_autocast, normalize_pixels
 from ttt_mc.probe.encoders import weight_change
 from ttt_mc.probe.settings import ProbeTTTSettings
-
-RECOLOR, RECOLOR_DIAGONAL, GRADIENT = "recolor", "recolor_diagonal", "gradient"
+from ttt_mc.ttt.settings import GRADIENT, RECOLOR_DIAGONAL, RECOLOR_VARIANTS
 
 
 @torch.no_grad()
@@ -80,7 +79,7 @@ def aligned_test_features(
     test = cls_before_norm(encoder, test_pixels, autocast=autocast)
     adapt_cls = cls_before_norm(encoder, adapt_pixels, autocast=autocast)
     rows = {}
-    for variant in (RECOLOR, RECOLOR_DIAGONAL):
+    for variant in RECOLOR_VARIANTS:
         recolor = Recolor(target, ttt.align_prior, diagonal=variant == RECOLOR_DIAGONAL)
         recolor.observe(adapt_cls)
         rows[variant] = recolor(test)

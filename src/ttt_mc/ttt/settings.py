@@ -16,7 +16,9 @@ OPTIMIZERS = ("sgd", "adam", "adamw")
 TRAINABLE = ("all", "norms", "last_blocks")
 ANCHORS = ("none", "weights", "features")
 # feature alignment (ttt_mc.align): gradient-free (the full covariance, or the variances alone), or TTT++'s loss
-ALIGN_VARIANTS = ("recolor", "recolor_diagonal", "gradient")
+RECOLOR, RECOLOR_DIAGONAL, GRADIENT = "recolor", "recolor_diagonal", "gradient"
+RECOLOR_VARIANTS = (RECOLOR, RECOLOR_DIAGONAL)  # the gradient-free ones (ttt_mc.align.recolor)
+ALIGN_VARIANTS = (*RECOLOR_VARIANTS, GRADIENT)
 MAX_ANCHOR_WEIGHT = 1e6  # an anchor_weight beyond this is a typo
 EPOCH = "epoch"  # steps: one pass over the frames a round trains on
 
