@@ -20,6 +20,7 @@ from ttt_mc.envs.assets.objects import grasp_part
 from ttt_mc.envs.scripted import AllegroGrasp, DifferentialIK, ScriptedController
 
 MIN_SUCCESS = 7 / 8  # the controller is reliable, not perfect: one slip in eight envs is tolerated
+SOLVE_STEPS = 300  # of the 500-step episodes: every env succeeds by step 224-281 (seed 0, 4 envs; reach by 65)
 
 
 @pytest.mark.slow
@@ -28,7 +29,7 @@ MIN_SUCCESS = 7 / 8  # the controller is reliable, not perfect: one slip in eigh
 )
 def test_scripted_controller_solves(name: str) -> None:
     env = make_env(name, 8, pixels=False, seed=0)
-    success = run_scripted_episode(env, max_steps=300)
+    success = run_scripted_episode(env, max_steps=SOLVE_STEPS)
     assert success.mean() >= MIN_SUCCESS, f"{name}: scripted success {success.tolist()}"
 
 
@@ -38,7 +39,7 @@ def test_scripted_controller_solves(name: str) -> None:
 )
 def test_scripted_controller_grasps_test_time_objects(name: str, obj: str) -> None:
     env = make_env(name, 8, pixels=False, seed=0, object=obj)
-    success = run_scripted_episode(env, max_steps=300)
+    success = run_scripted_episode(env, max_steps=SOLVE_STEPS)
     assert success.mean() >= MIN_SUCCESS, f"{name} with a {obj}: scripted success {success.tolist()}"
 
 

@@ -1,12 +1,12 @@
 """The MuJoCo Warp backend on warp's CPU device follows the MuJoCo backend: from the same start and the same drive
 targets, the same states, rewards and success within float32 tolerances; its wrist frames match EGL's; the
-TorchRL env on it follows the env on MuJoCo, its scripted reach and grasps succeed, a pixel run trains, and the
-test-time shifts change its frames as they say.
+TorchRL env on it follows the env on MuJoCo, every task's scripted controller succeeds on it, a pixel run trains,
+and the test-time shifts change its frames as they say.
 
-The sim comparison runs for all eight tasks (contacts, elliptic cones, the drawer's props, both robots), 3 worlds,
-20 control steps; the rest on FrankaReach. Warp compiles its kernels once per model (cached in warp's kernel
-cache, docs/warp.md gives the cold and warm cost); the shifted scenes reuse the reach scene's kernels (the
-renderer's are rebuilt for a new headlight).
+The sim comparison (3 worlds, 20 control steps) and the scripted controllers (4 envs, 300 steps) run for all eight
+tasks (contacts, elliptic cones, the drawer's props, both robots); the rest on FrankaReach. Warp compiles its
+kernels once per model (cached in warp's kernel cache, docs/warp.md gives the cold and warm cost); the shifted
+scenes reuse the reach scene's kernels (the renderer's are rebuilt for a new headlight).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from hydra import compose, initialize_config_dir
 pytest.importorskip("mujoco_warp")
 
 from scripted_episode import run_scripted_episode  # noqa: E402
-from test_env_solvability import MIN_SUCCESS  # noqa: E402
+from test_env_solvability import MIN_SUCCESS, SOLVE_STEPS  # noqa: E402
 
 from ttt_mc._paths import config_dir  # noqa: E402
 from ttt_mc.assembly.config import validate_config  # noqa: E402
@@ -152,7 +152,6 @@ def test_wrist_frames_match_egl():
 
 # --- the TorchRL env on the warp backend --------------------------------------------------------------------------
 ENV_STEPS, EPISODE_STEPS = 20, 8  # two episode ends, so the collector's partial resets are crossed
-SCRIPTED_STEPS = 80  # the scripted reach holds its goal within 60 steps in every env on MuJoCo
 OBS_ATOL = 1e-4  # proprio and oracle state; measured worst 5e-6, reward 1e-6 (float32 against float64, 20 steps)
 
 
@@ -182,21 +181,15 @@ def test_the_env_on_warp_follows_the_env_on_mujoco():
     assert ends == 2 * NUM_WORLDS
 
 
-@pytest.mark.parametrize("backend", [None, WarpBackend()], ids=["mujoco", "warp"])
-def test_the_scripted_reach_succeeds_on_both_backends(backend):
-    env = make_env("franka_reach", 4, pixels=False, seed=0, **({} if backend is None else {"backend": backend}))
-    success = run_scripted_episode(env, max_steps=SCRIPTED_STEPS)
-    assert success.mean() >= MIN_SUCCESS, f"scripted success {success.tolist()}"
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["franka_pick", "kuka_pick"])
-def test_the_scripted_grasp_succeeds_on_warp(name):
-    """The Franka gripper and the Allegro hand grasp on warp at the MuJoCo backend's solvability bar (whole
-    episodes; the kernels the sim comparison compiled for these models are reused)."""
+@pytest.mark.parametrize("name", sorted(TASKS))
+def test_the_scripted_controller_succeeds_on_warp(name):
+    """Each task's controller (the reach, the Franka gripper's and the Allegro hand's grasps, the drawer pull) meets
+    the MuJoCo backend's solvability bar on warp within the same steps; the kernels the sim comparison compiled
+    for these models are reused."""
     env = warp_env(name, 4, pixels=False)
-    success = run_scripted_episode(env)
-    assert success.mean() >= MIN_SUCCESS, f"scripted success {success.tolist()}"
+    success = run_scripted_episode(env, max_steps=SOLVE_STEPS)
+    assert success.mean() >= MIN_SUCCESS, f"{name}: scripted success {success.tolist()}"
 
 
 def test_a_pixel_run_trains_on_warp(tmp_path, tiny_reach_run):
