@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import shutil
 from contextlib import closing
 
@@ -88,6 +89,7 @@ def test_oracle_needs_no_encoder_and_writes_a_run_folder(tmp_path):
     lines = run.metrics.read_text().splitlines()
     assert len(lines) == 1 + len(rows) and lines[0].startswith("iteration,frames,")
     assert not list(tmp_path.glob(".*.tmp")), "no half-written files left behind"
+    assert gc.get_freeze_count() == 0, "the run's objects go back to the collector when it returns"
 
 
 def test_a_scene_shift_trains_as_it_evaluates(tmp_path, monkeypatch):
@@ -141,6 +143,7 @@ def test_nan_loss_stops_and_keeps_the_last_good_checkpoint(tmp_path, monkeypatch
     with pytest.raises(TrainingDiverged, match="iteration 2.*last good checkpoint"):
         train(validate_config(tiny_cfg("oracle")), tmp_path)
     assert RunDir(tmp_path).load_checkpoint()["iteration"] == 1
+    assert gc.get_freeze_count() == 0, "a run that raises leaves nothing frozen"
 
 
 @pytest.mark.parametrize(

@@ -34,6 +34,8 @@ def curves_figure(rows: list[dict], title: str, fig: Figure | None = None) -> Fi
         fig = Figure(figsize=(10, 3.6))
         FigureCanvasAgg(fig)
         fig.subplots(1, 2)
+        # fixed margins with room for five-digit returns: tight_layout took three quarters of a redraw
+        fig.subplots_adjust(left=0.065, right=0.99, bottom=0.14, top=0.89, wspace=0.2)
     ax_success, ax_return = fig.axes
     for ax in fig.axes:
         ax.cla()
@@ -56,5 +58,4 @@ def curves_figure(rows: list[dict], title: str, fig: Figure | None = None) -> Fi
         ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1e6:g}"))
         ax.grid(alpha=0.3)
     fig.suptitle(title)
-    fig.tight_layout()
     return fig

@@ -415,6 +415,8 @@ def train(cfg: TrainConfig, run_dir: str | Path) -> list[dict]:
                 check_frozen_encoder(cfg, t.mae, saved[FROZEN_ENCODER])
             state.load_state_dict(saved)  # after the collector is built: building it draws random numbers
         progress.update(state.frames)
+        gc.collect()
+        gc.freeze()  # what the run has built lives on: the collections at each checkpoint skip it (0.3 s -> ms)
         with StopOnSignal() as stop:
             batches = iter(t.collector)
             while state.iteration < iterations:
@@ -435,6 +437,7 @@ def train(cfg: TrainConfig, run_dir: str | Path) -> list[dict]:
                 if stopping:
                     raise TrainingInterrupted(stopping, state.iteration, str(run.checkpoint), stop.reason)
     finally:
+        gc.unfreeze()  # the run's objects are garbage once it returns (a grid runs the next in this process)
         progress.close()
         t.close()
         if logger is not None:
