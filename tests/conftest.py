@@ -10,6 +10,24 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 bound_openmp_spin()  # as the CLI: torch's idle threads spin briefly, then sleep
 
+# the files that take a minute or more (warp's kernel builds, real runs and resumes, CLI subprocesses, compiles),
+# longest first: with one file a worker (--dist loadfile), starting them first lets the two workers end together
+LONGEST_FILES = (
+    "test_sim_warp.py",
+    "test_resume.py",
+    "test_learning.py",
+    "test_cli.py",
+    "test_fast_path.py",
+    "test_experiments_runner.py",
+    "test_training.py",
+)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The longest files first, the rest in their usual order (the same on every worker, as xdist requires)."""
+    rank = {name: i for i, name in enumerate(LONGEST_FILES)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
 
 class TornFile:
     """A file whose write stores half of the bytes and then fails, as a full disk would."""

@@ -3,7 +3,7 @@ targets, the same states, rewards and success within float32 tolerances; its wri
 TorchRL env on it follows the env on MuJoCo, every task's scripted controller succeeds on it, a pixel run trains,
 and the test-time shifts change its frames as they say.
 
-The sim comparison (3 worlds, 20 control steps) and the scripted controllers (4 envs, 300 steps) run for all eight
+The sim comparison (3 worlds, 20 control steps) and the scripted controllers (4 envs, 80-300 steps) run for all eight
 tasks (contacts, elliptic cones, the drawer's props, both robots); the rest on FrankaReach. Warp compiles its
 kernels once per model (cached in warp's kernel cache, docs/warp.md gives the cold and warm cost); the shifted
 scenes reuse the reach scene's kernels (the renderer's are rebuilt for a new headlight).
@@ -152,6 +152,7 @@ def test_wrist_frames_match_egl():
 
 # --- the TorchRL env on the warp backend --------------------------------------------------------------------------
 ENV_STEPS, EPISODE_STEPS = 20, 8  # two episode ends, so the collector's partial resets are crossed
+REACH_STEPS = 80  # the scripted reaches hold their goal in every env by step 65 on MuJoCo (the others: SOLVE_STEPS)
 OBS_ATOL = 1e-4  # proprio and oracle state; measured worst 5e-6, reward 1e-6 (float32 against float64, 20 steps)
 
 
@@ -188,7 +189,7 @@ def test_the_scripted_controller_succeeds_on_warp(name):
     the MuJoCo backend's solvability bar on warp within the same steps; the kernels the sim comparison compiled
     for these models are reused."""
     env = warp_env(name, 4, pixels=False)
-    success = run_scripted_episode(env, max_steps=SOLVE_STEPS)
+    success = run_scripted_episode(env, max_steps=REACH_STEPS if name.endswith("reach") else SOLVE_STEPS)
     assert success.mean() >= MIN_SUCCESS, f"{name}: scripted success {success.tolist()}"
 
 
