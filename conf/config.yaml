@@ -30,6 +30,7 @@ ppo:                  # PixMC / MVP defaults (docs/pixmc_spec.md §3)
   embed_dim: 128      # image projection and joint embedding widths
   shared_embedding: true      # MVP: actor and critic share them (the value loss trains them too); false: one each
   image_feature: cls          # cls (MVP) | patch_grid: every patch token side by side (not MVP's; docs/probe.md)
+  joint_input: proprio        # pixel methods' joint embedding reads proprio (MVP) | state: the oracle state, a diagnostic
   hidden_sizes: [256, 128, 64]
   timeout_is_terminal: true   # PixMC does not bootstrap on timeouts
   success_window: 200         # success rate over the last N finished episodes

@@ -289,3 +289,17 @@ def test_a_patch_grid_policy_caches_every_patch_token_and_trains_its_projection_
     # every patch token reaches the policy loss: each token's block of projection weights has a gradient
     grad = projector.proj.weight.grad.reshape(-1, patches, mae.encoder.embed_dim)
     assert (grad.abs().sum(dim=(0, 2)) > 0).all()
+
+
+def test_a_joint_input_of_state_gives_the_pixel_policy_the_oracle_state_beside_its_pixels():
+    """The diagnostic ``ppo.joint_input=state``: the joint embedding reads the whole oracle state (proprio first,
+    then the task's parts), and the policy loss reaches the task's columns too; the default reads proprio."""
+    default, _ = one_loss_backward(tiny_cfg("mvp"), builtin_mae(), "loss_objective")
+    policy, batch = one_loss_backward(tiny_cfg("mvp", "ppo.joint_input=state"), builtin_mae(), "loss_objective")
+    proprio, state = batch["proprio"].shape[-1], batch["state"].shape[-1]
+    assert state > proprio
+    for built, key, width in ((default, "proprio", proprio), (policy, "state", state)):
+        joint = built.actor.module[0].module[1]  # embedding -> joint embedding
+        assert joint.in_keys == [key] and joint.module.linear.in_features == width
+    grad = policy.actor.module[0].module[1].module.linear.weight.grad
+    assert (grad[:, proprio:].abs().sum(dim=0) > 0).all(), "every task column reaches the policy loss"

@@ -166,16 +166,17 @@ def embedding_module(
     out_key: str,
     image_feature: str = "cls",
     convnet: Mapping | None = None,
+    joint_input: str = "proprio",
 ) -> TensorDictModule:
     """What the heads read, written under ``out_key``: image projection beside the joint embedding of ``env``'s
-    proprioception (pixels, through the ViT's cached feature or the ConvNet), or the oracle state itself."""
+    ``joint_input`` (pixels, through the ViT's cached feature or the ConvNet), or the oracle state itself."""
     if mae is None and convnet is None:
         return TensorDictModule(nn.Identity(), in_keys=["state"], out_keys=[out_key])
-    proprio_dim = env.observation_spec["proprio"].shape[-1]
+    joint_dim = env.observation_spec[joint_input].shape[-1]
     image_key, joint_key = f"{out_key}_image", f"{out_key}_joint"
     return TensorDictSequential(
         image_module(env, mae, embed_dim, image_key, image_feature, convnet),
-        TensorDictModule(JointEmbedder(proprio_dim, embed_dim), ["proprio"], [joint_key]),
+        TensorDictModule(JointEmbedder(joint_dim, embed_dim), [joint_input], [joint_key]),
         TensorDictModule(ConcatEmbeddings(), [image_key, joint_key], [out_key]),
     )
 
@@ -191,6 +192,7 @@ def build_policy(
     device: torch.device,
     shared_embedding: bool = True,
     image_feature: str = "cls",
+    joint_input: str = "proprio",
     compile_encoder: str | None = None,
     compile_sizes: tuple[int, ...] = (),
     convnet: Mapping | None = None,
@@ -201,7 +203,8 @@ def build_policy(
     ``shared_embedding`` (MVP): actor and critic read one image projection and joint embedding, which the value
     loss trains too; otherwise the critic has its own (``value_embedding``) and the actor's is trained by the
     policy loss alone. ``image_feature``: what the image projection reads, MVP's ``"cls"`` token or every patch
-    token side by side (``"patch_grid"``). ``compile_encoder``: the fast path's compiled encoder forward
+    token side by side (``"patch_grid"``). ``joint_input``: what the joint embedding reads, ``"proprio"`` (MVP) or
+    the whole oracle state (``"state"``, a diagnostic). ``compile_encoder``: the fast path's compiled encoder forward
     (:class:`FrozenFeatureExtractor`'s ``compile``, a graph for each batch size of ``compile_sizes``), None for the
     exact eager one.
     """
@@ -224,7 +227,7 @@ def build_policy(
         )
         head_dim = 2 * embed_dim
     value_key = "embedding" if shared_embedding else "value_embedding"
-    common = embedding_module(env, mae, embed_dim, "embedding", image_feature, convnet)
+    common = embedding_module(env, mae, embed_dim, "embedding", image_feature, convnet, joint_input)
     actor_head = TensorDictModule(
         GaussianActorHead(head_dim, action_dim, hidden_sizes, init_log_std),
         in_keys=["embedding"],
@@ -242,7 +245,7 @@ def build_policy(
         actor, critic = actor_critic.get_policy_operator(), actor_critic.get_value_operator()
     else:
         actor = gaussian(TensorDictSequential(common, actor_head)).to(device)
-        value_embedding = embedding_module(env, mae, embed_dim, value_key, image_feature, convnet)
+        value_embedding = embedding_module(env, mae, embed_dim, value_key, image_feature, convnet, joint_input)
         critic = TensorDictSequential(value_embedding, value_head).to(device)
     rollout = actor if feature_extractor is None else TensorDictSequential(feature_extractor, actor)
     return PolicyModules(actor, critic, rollout, feature_extractor, mae)

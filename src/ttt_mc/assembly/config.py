@@ -27,7 +27,7 @@ from ttt_mc.models.checkpoints import CheckpointError, check_checkpoint
 from ttt_mc.models.convnet import conv_sizes
 from ttt_mc.models.encoder_config import EncoderConfig
 from ttt_mc.models.mae import SIZES
-from ttt_mc.models.policy import IMAGE_FEATURES
+from ttt_mc.models.policy import IMAGE_FEATURES, JOINT_INPUTS
 from ttt_mc.ttt.settings import TTTSettings
 from ttt_mc.typed_config import (
     MAX_COUNT,
@@ -136,6 +136,7 @@ class PPOConfig:
     embed_dim: int = count()
     shared_embedding: bool
     image_feature: str = one_of(IMAGE_FEATURES)
+    joint_input: str = one_of(JOINT_INPUTS)
     hidden_sizes: list[int] = setting(
         "a non-empty list of positive integers", lambda sizes: bool(sizes) and all(0 < s <= MAX_COUNT for s in sizes)
     )

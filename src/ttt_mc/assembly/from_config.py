@@ -123,6 +123,7 @@ def policy_from_config(
         device=device,
         shared_embedding=ppo.shared_embedding,
         image_feature=ppo.image_feature,
+        joint_input=ppo.joint_input,
         compile_encoder=compile_encoder,
         compile_sizes=compile_sizes,
         convnet=convnet_settings(cfg),
