@@ -35,6 +35,7 @@ def expand(experiment: str, *overrides: str) -> tuple[object, list[list[str]]]:
         ("fast_reach", 1, "cpu_long", {"task", "method", "seed"}),
         ("pixel_pick", 2, "cpu_long", {"task", "method", "seed"}),
         ("pixel_pick_state", 1, "cpu_long", {"task", "method", "ppo.joint_input", "seed"}),
+        ("pixel_pick_unshared", 1, "cpu_long", {"task", "method", "ppo.shared_embedding", "seed"}),
         ("robust_reach", 2 * 3, "cpu_long", {"task", "method", "method.augment", "seed"}),
         ("scratch_reach", 3, "cpu_long", {"task", "method", "seed"}),
     ],
@@ -61,15 +62,20 @@ def test_the_fast_path_check_runs_the_fast_path_at_the_grid_s_budget():
     assert fast.scale == grid.scale and fast.encoder == grid.encoder and fast.ppo == grid.ppo
 
 
-def test_the_pick_diagnostic_differs_from_the_pick_grid_in_its_joint_input_and_budget_only():
+@pytest.mark.parametrize(
+    ("experiment", "setting", "iterations_differ"),
+    [("pixel_pick_state", "ppo.joint_input=state", True), ("pixel_pick_unshared", "ppo.shared_embedding=false", False)],
+)
+def test_a_pick_diagnostic_differs_from_the_pick_grid_in_its_one_setting(experiment, setting, iterations_differ):
     overrides = ["task=franka_pick", "method=mvp", "seed=0"]
     with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
         grid = compose("config", ["+experiment=pixel_pick", *overrides])
-        state = compose("config", ["+experiment=pixel_pick_state", *overrides, "ppo.joint_input=state"])
-    assert (grid.ppo.joint_input, state.ppo.joint_input) == ("proprio", "state")
-    assert {k for k in grid.ppo if grid.ppo[k] != state.ppo[k]} == {"joint_input"}
-    assert {k for k in grid.scale if grid.scale[k] != state.scale[k]} == {"iterations"}
-    assert grid.task == state.task and grid.method == state.method and grid.encoder == state.encoder
+        diagnostic = compose("config", [f"+experiment={experiment}", *overrides, setting])
+    key = setting.split("=")[0].removeprefix("ppo.")
+    assert {k for k in grid.ppo if grid.ppo[k] != diagnostic.ppo[k]} == {key}
+    scale_differs = {k for k in grid.scale if grid.scale[k] != diagnostic.scale[k]}
+    assert scale_differs == ({"iterations"} if iterations_differ else set())
+    assert grid.task == diagnostic.task and grid.method == diagnostic.method and grid.encoder == diagnostic.encoder
 
 
 def test_the_4m_run_takes_pixmcs_reach_budget_in_env_steps():
