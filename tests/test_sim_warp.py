@@ -186,8 +186,8 @@ def test_the_env_on_warp_follows_the_env_on_mujoco():
 @pytest.mark.parametrize("name", sorted(TASKS))
 def test_the_scripted_controller_succeeds_on_warp(name):
     """Each task's controller (the reach, the Franka gripper's and the Allegro hand's grasps, the drawer pull) meets
-    the MuJoCo backend's solvability bar on warp within the same steps; the kernels the sim comparison compiled
-    for these models are reused."""
+    the MuJoCo backend's solvability bar on warp within its solvability tests' steps (80 for the reaches); the
+    kernels the sim comparison compiled for these models are reused."""
     env = warp_env(name, 4, pixels=False)
     success = run_scripted_episode(env, max_steps=REACH_STEPS if name.endswith("reach") else SOLVE_STEPS)
     assert success.mean() >= MIN_SUCCESS, f"{name}: scripted success {success.tolist()}"

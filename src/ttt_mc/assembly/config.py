@@ -27,7 +27,7 @@ from ttt_mc.models.checkpoints import CheckpointError, check_checkpoint
 from ttt_mc.models.convnet import conv_sizes
 from ttt_mc.models.encoder_config import EncoderConfig
 from ttt_mc.models.mae import SIZES
-from ttt_mc.models.policy import IMAGE_FEATURES, JOINT_INPUTS
+from ttt_mc.models.policy import IMAGE_FEATURES
 from ttt_mc.ttt.settings import TTTSettings
 from ttt_mc.typed_config import (
     MAX_COUNT,
@@ -43,6 +43,9 @@ SEED_LIMIT = 2**32  # numpy's seed range
 LR_SCHEDULES = ("cos", "constant")
 PERF_PATHS = ("fast", "exact")  # perf: the fast path, or the reference path bit for bit
 LOGGERS = ("csv", "tensorboard", "wandb", "none")  # TorchRL loggers under <run>/logs; metrics.csv is always written
+# ppo.joint_input: the env key a pixel policy's joint embedding reads, its proprioception (MVP) or the whole oracle
+# state (proprioception and the task's objects), a diagnostic that tells what the pixels miss from what control needs
+JOINT_INPUTS = ("proprio", "state")
 CONSISTENCIES = ("paper", "drac", "svea")  # method.augmentation.consistency; paper: svea for overlay, else drac
 NONNEGATIVE = ("a number >= 0", lambda value: value >= 0)
 

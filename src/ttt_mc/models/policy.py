@@ -21,9 +21,6 @@ from ttt_mc.models.precision import bf16_supported, with_bf16_matmul_weights
 # What the policy reads of the encoder's tokens: MVP's cls token, or every patch token side by side (a departure
 # from MVP: a linear probe reads the goal's image position better from them; docs/probe.md).
 IMAGE_FEATURES = ("cls", "patch_grid")
-# what the joint embedder of a pixel policy reads: the proprioception (the paper), or the whole oracle state (the
-# proprioception and the task's objects), a diagnostic that tells what the pixels miss from what control needs
-JOINT_INPUTS = ("proprio", "state")
 COMPILE_MODES = (None, "frozen", "live")  # FrozenFeatureExtractor(compile=...): exact eager, or the fast path
 
 
