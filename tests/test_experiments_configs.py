@@ -36,7 +36,8 @@ def expand(experiment: str, *overrides: str) -> tuple[object, list[list[str]]]:
         ("pixel_pick", 2, "cpu_long", {"task", "method", "seed"}),
         ("pixel_pick_state", 1, "cpu_long", {"task", "method", "ppo.joint_input", "seed"}),
         ("pixel_pick_unshared", 1, "cpu_long", {"task", "method", "ppo.shared_embedding", "seed"}),
-        ("robust_reach", 2 * 3, "cpu_long", {"task", "method", "method.augment", "seed"}),
+        ("pixel_pick_minibatch", 1, "cpu_long", {"task", "method", "ppo.minibatches", "seed"}),
+        ("robust_reach", 2 * 2 * 3, "cpu_long", {"task", "method", "method.augment", "seed"}),
         ("scratch_reach", 3, "cpu_long", {"task", "method", "seed"}),
     ],
 )
@@ -64,7 +65,11 @@ def test_the_fast_path_check_runs_the_fast_path_at_the_grid_s_budget():
 
 @pytest.mark.parametrize(
     ("experiment", "setting", "iterations_differ"),
-    [("pixel_pick_state", "ppo.joint_input=state", True), ("pixel_pick_unshared", "ppo.shared_embedding=false", False)],
+    [
+        ("pixel_pick_state", "ppo.joint_input=state", True),
+        ("pixel_pick_unshared", "ppo.shared_embedding=false", False),
+        ("pixel_pick_minibatch", "ppo.minibatches=2", False),
+    ],
 )
 def test_a_pick_diagnostic_differs_from_the_pick_grid_in_its_one_setting(experiment, setting, iterations_differ):
     overrides = ["task=franka_pick", "method=mvp", "seed=0"]

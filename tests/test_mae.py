@@ -188,3 +188,25 @@ def test_autocast_can_be_disabled_and_loss_stays_fp32(mae):
         loss, pred, _ = mae(torch.randn(2, 3, IMG, IMG))
     assert loss.dtype == torch.float32
     assert pred.dtype == (torch.bfloat16 if bf16_supported("cpu") else torch.float32)
+
+
+@pytest.mark.parametrize(
+    ("variable", "cap", "fast"),
+    [
+        (None, None, True),
+        ("ONEDNN_MAX_CPU_ISA", "AVX2", False),
+        ("ONEDNN_MAX_CPU_ISA", "avx512_core", False),
+        ("DNNL_MAX_CPU_ISA", "AVX2", False),
+        ("ONEDNN_MAX_CPU_ISA", "AVX512_CORE_BF16", True),
+        ("ONEDNN_MAX_CPU_ISA", "AVX512_CORE_AMX", True),
+    ],
+)
+def test_bf16_autocast_stays_off_where_onednn_is_capped_below_native_bf16(monkeypatch, variable, cap, fast):
+    monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda: True)  # as on an AVX512-BF16 CPU
+    for name in ("ONEDNN_MAX_CPU_ISA", "DNNL_MAX_CPU_ISA"):
+        monkeypatch.delenv(name, raising=False)
+    if variable:
+        monkeypatch.setenv(variable, cap)
+    assert bf16_supported("cpu") == fast
+    with encoder_autocast("cpu"):
+        assert torch.is_autocast_enabled("cpu") == fast
