@@ -108,6 +108,39 @@ def test_a_failing_compile_falls_back_to_the_eager_forward(monkeypatch, capsys):
     assert err == "perf=fast: the encoder runs eager (torch.compile failed: RuntimeError: kernel build failed)"
 
 
+@pytest.mark.parametrize(
+    ("broken", "reason"),
+    [
+        (lambda features: features * float("nan"), "non-finite features where the eager forward does not"),
+        (lambda features: features + 1.0, "features differ from the eager forward's by 1"),
+    ],
+)
+def test_a_graph_whose_first_batch_disagrees_with_eager_falls_back(monkeypatch, capsys, broken, reason):
+    """A miscompiled graph (here: its output spoiled; once, a TorchInductor cache of another CPU capability gave NaN)
+    is caught at its first batch, and the run goes on eager with the eager features."""
+    monkeypatch.setattr(compiled.torch, "compile", lambda fn, **kwargs: lambda images: broken(fn(images)))
+    encoder = small_encoder()
+    exact, fast = (
+        FrozenFeatureExtractor(encoder, autocast=False),
+        FrozenFeatureExtractor(encoder, False, compile="live"),
+    )
+    pixels = frames(5)
+    for count in (4, 5):
+        torch.testing.assert_close(fast(pixels[:count]), exact(pixels[:count]), atol=FEATURE_ATOL, rtol=0)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert (
+        len(err) == 1
+        and err[0].startswith("perf=fast: the encoder runs eager (the compiled graph")
+        and reason in err[0]
+    )
+
+
+def test_rounding_is_not_a_mismatch():
+    reference = torch.linspace(-10, 10, 192).reshape(4, 48)  # features of a few units, the largest 10
+    assert compiled.graph_mismatch(reference.bfloat16().float(), reference) is None  # bf16: 0.03 at most
+    assert compiled.graph_mismatch(reference + 0.6, reference) is not None  # beyond 5 % of the largest
+
+
 def test_an_unknown_compile_mode_names_the_value():
     with pytest.raises(ValueError, match="compile='fastest'"):
         FrozenFeatureExtractor(small_encoder(), compile="fastest")

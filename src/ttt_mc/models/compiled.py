@@ -10,7 +10,9 @@ eager path's in float rounding only (``tests/test_fast_path.py`` bounds it).
 One graph serves every batch: inputs run in chunks of the first batch's size, the last chunk padded with zeros, so
 the collector's steps, the next-step features of episode ends and evaluation never trigger a recompile (each one
 costs tens of seconds on two cores). Where compiling cannot work (no C++ compiler for Inductor's CPU kernels, an
-unsupported op), it says so in one line and runs the eager forward instead; it never fails a run.
+unsupported op), or where a new graph's first batch disagrees with the eager forward (a miscompile, or a
+TorchInductor cache written under another CPU capability: it gave NaN features once), it says so in one line and
+runs the eager forward instead; it never fails a run.
 """
 
 from __future__ import annotations
@@ -23,6 +25,9 @@ from collections.abc import Callable
 import torch
 
 Forward = Callable[[torch.Tensor], torch.Tensor]
+# a new graph's first batch may differ from the eager forward's by this fraction of the largest feature (bf16 rounding
+# and fused kernels stay far below it: tests/test_fast_path.py); more, or a non-finite feature, is a broken graph
+MISMATCH_FRACTION = 0.05
 
 
 def inductor_compiler_missing() -> str | None:
@@ -36,6 +41,19 @@ def inductor_compiler_missing() -> str | None:
 def say_eager(reason: str) -> None:
     """The one line the fast path prints when its compiled encoder falls back to the eager one."""
     print(f"perf=fast: the encoder runs eager ({reason})", file=sys.stderr)
+
+
+def graph_mismatch(features: torch.Tensor, reference: torch.Tensor) -> str | None:
+    """Why a compiled graph's ``features`` are not the eager ``reference`` (beyond rounding), or None when they are."""
+    if not torch.isfinite(features).all() and torch.isfinite(reference).all():
+        return "the compiled graph gave non-finite features where the eager forward does not"
+    difference = (features.float() - reference.float()).abs().max().item()
+    scale = max(reference.float().abs().max().item(), 1.0)
+    if difference > MISMATCH_FRACTION * scale:
+        return (
+            f"the compiled graph's features differ from the eager forward's by {difference:.3g} (largest {scale:.3g})"
+        )
+    return None
 
 
 class CompiledForward:
@@ -74,6 +92,12 @@ class CompiledForward:
             self.fallback = f"torch.compile failed: {type(error).__name__}: {str(error).splitlines()[0][:200]}"
             say_eager(self.fallback)
             return self.eager(images)
+        if len(images) not in self._built:
+            reference = self.eager(images)
+            if mismatch := graph_mismatch(features, reference):
+                self.fallback = mismatch
+                say_eager(self.fallback)
+                return reference
         self._built.add(len(images))
         return features
 
