@@ -10,6 +10,13 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 bound_openmp_spin()  # as the CLI: torch's idle threads spin briefly, then sleep
 
+# The suite's workers (pytest -n 2) share the machine's two cores: a worker with two torch threads waits at every
+# parallel op for a thread the other worker has descheduled (the training tests took 1.7x as long). One thread each,
+# here and in the commands the tests start (OMP_NUM_THREADS is torch's default thread count, read when it loads).
+WORKER_THREADS = 1 if os.environ.get("PYTEST_XDIST_WORKER") else None
+if WORKER_THREADS:
+    os.environ.setdefault("OMP_NUM_THREADS", str(WORKER_THREADS))
+
 # the files that take a minute or more (warp's kernel builds, real runs and resumes, CLI subprocesses, compiles),
 # longest first: with one file a worker (--dist loadfile), starting them first lets the two workers end together
 LONGEST_FILES = (
@@ -55,6 +62,16 @@ def torn_fdopen():
 
 
 @pytest.fixture(autouse=True)
+def worker_threads():
+    """A test that sets torch's thread count (a run's ``scale.threads``) leaves the worker's behind it."""
+    yield
+    if WORKER_THREADS:
+        import torch
+
+        torch.set_num_threads(WORKER_THREADS)
+
+
+@pytest.fixture(autouse=True)
 def close_envs_left_open(monkeypatch):
     """Close every PixMCEnv the test created when it ends: render workers and GL contexts do not pile up."""
     from ttt_mc.envs.pixmc_env import PixMCEnv
@@ -81,6 +98,8 @@ def tiny_reach_run() -> list[str]:
         "scale.horizon=8",
         "scale.image_size=32",
         "scale.num_workers=1",
+        "scale.threads=1",  # the suite's two workers share two cores: one thread each
+        "scale.physics_threads=1",
         "perf=exact",  # the compiled encoder's start-up is not what these tests check (test_fast_path.py)
         "scale.iterations=1",
         "ppo.epochs=1",

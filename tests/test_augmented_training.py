@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
-from test_training import TINY as TRAINING_TINY
+from test_training import TINY  # test_training.py's run
 
 from ttt_mc._paths import config_dir
 from ttt_mc.assembly.builders import AUGMENTED_FEATURE_KEY
@@ -18,8 +18,6 @@ from ttt_mc.models.convnet import ScratchConvNet, conv_sizes
 from ttt_mc.training import ppo as ppo_module
 from ttt_mc.training import train
 from ttt_mc.training.consistency import DRAC_LOSSES, SVEA_LOSSES
-
-TINY = [*TRAINING_TINY, "scale.physics_threads=1", "scale.threads=1"]  # test_training.py's run, one thread
 
 
 def tiny_cfg(method: str, *overrides: str):
