@@ -8,6 +8,9 @@ import sys
 
 import pytest
 
+from ttt_mc.__main__ import main
+from ttt_mc._launcher import LAUNCHER_PID
+
 TINY = [
     "scale.num_envs=2",
     "scale.horizon=8",
@@ -42,14 +45,19 @@ def test_cli_trains_ttt_and_resumes(tmp_path):
     assert len((run_dir / "metrics.csv").read_text().splitlines()) == 1 + 3
 
 
-def assert_user_error(result: subprocess.CompletedProcess, *expected: str) -> None:
+def assert_user_error(status: int | str | None, stderr: str, *expected: str) -> None:
     """Exit status 2, one ``error:`` line on stderr naming what was expected, no traceback."""
-    assert result.returncode == 2, result.stderr[-3000:]
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr[-3000:]
-    assert "Traceback" not in result.stderr and "expected" in lines[0]
+    assert status == 2, stderr[-3000:]
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), stderr[-3000:]
+    assert "Traceback" not in stderr and "expected" in lines[0]
     for text in expected:
         assert text in lines[0], lines[0]
+
+
+def refused(result: subprocess.CompletedProcess, *expected: str) -> None:
+    """:func:`assert_user_error` of a finished ``python -m ttt_mc``."""
+    assert_user_error(result.returncode, result.stderr, *expected)
 
 
 @pytest.mark.parametrize(
@@ -62,9 +70,20 @@ def assert_user_error(result: subprocess.CompletedProcess, *expected: str) -> No
         ("scale.num_envs=100000000", "cpu memory"),
     ],
 )
-def test_bad_input_is_one_line_and_leaves_no_run_folder(tmp_path, override, expected):
-    assert_user_error(run_cli(*TINY, override, cwd=tmp_path), expected)
+def test_bad_input_is_one_line_and_leaves_no_run_folder(tmp_path, monkeypatch, capsys, override, expected):
+    """The CLI's entry point in this process, its arguments in ``sys.argv`` (the process itself: the next test)."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys, "argv", ["ttt_mc", *TINY, override])
+    monkeypatch.delenv(LAUNCHER_PID, raising=False)  # main() marks its process as a launcher
+    with pytest.raises(SystemExit) as stopped:
+        main()
+    assert_user_error(stopped.value.code, capsys.readouterr().err, expected)
     assert not (tmp_path / "runs").exists(), "refused before Hydra creates the run folder"
+
+
+def test_the_command_refuses_bad_input_in_one_line_before_it_writes(tmp_path):
+    refused(run_cli(*TINY, "task=franka_fly", cwd=tmp_path), "franka_reach")
+    assert not (tmp_path / "runs").exists()
 
 
 def test_default_run_folder_and_resume_cannot_switch_task(tmp_path):
@@ -72,8 +91,8 @@ def test_default_run_folder_and_resume_cannot_switch_task(tmp_path):
     (run_dir,) = (tmp_path / "runs").iterdir()
     assert run_dir.name.startswith("franka_reach_oracle_") and (run_dir / "checkpoint.pt").is_file()
     before = {p.name: p.stat().st_mtime_ns for p in run_dir.rglob("*")}
-    assert_user_error(run_cli(f"resume={run_dir}", "task=franka_pick", cwd=tmp_path), "task=franka_pick: expected")
+    refused(run_cli(f"resume={run_dir}", "task=franka_pick", cwd=tmp_path), "task=franka_pick: expected")
     (run_dir / "checkpoint.pt").unlink()
-    assert_user_error(run_cli(f"resume={run_dir}", cwd=tmp_path), "expected a checkpoint.pt in it")
+    refused(run_cli(f"resume={run_dir}", cwd=tmp_path), "expected a checkpoint.pt in it")
     del before["checkpoint.pt"]
     assert {p.name: p.stat().st_mtime_ns for p in run_dir.rglob("*")} == before, "the run folder is untouched"
