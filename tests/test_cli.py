@@ -60,6 +60,17 @@ def refused(result: subprocess.CompletedProcess, *expected: str) -> None:
     assert_user_error(result.returncode, result.stderr, *expected)
 
 
+def refused_in_process(monkeypatch, capsys, cwd, arguments: list[str], *expected: str) -> None:
+    """:func:`assert_user_error` of the CLI's entry point run in this process, ``arguments`` in ``sys.argv`` (a
+    process start fewer; ``python -m ttt_mc`` itself: :func:`refused`)."""
+    monkeypatch.chdir(cwd)
+    monkeypatch.setattr(sys, "argv", ["ttt_mc", *arguments])
+    monkeypatch.delenv(LAUNCHER_PID, raising=False)  # main() marks its process as a launcher
+    with pytest.raises(SystemExit) as stopped:
+        main()
+    assert_user_error(stopped.value.code, capsys.readouterr().err, *expected)
+
+
 @pytest.mark.parametrize(
     ("override", "expected"),
     [
@@ -71,13 +82,7 @@ def refused(result: subprocess.CompletedProcess, *expected: str) -> None:
     ],
 )
 def test_bad_input_is_one_line_and_leaves_no_run_folder(tmp_path, monkeypatch, capsys, override, expected):
-    """The CLI's entry point in this process, its arguments in ``sys.argv`` (the process itself: the next test)."""
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr(sys, "argv", ["ttt_mc", *TINY, override])
-    monkeypatch.delenv(LAUNCHER_PID, raising=False)  # main() marks its process as a launcher
-    with pytest.raises(SystemExit) as stopped:
-        main()
-    assert_user_error(stopped.value.code, capsys.readouterr().err, expected)
+    refused_in_process(monkeypatch, capsys, tmp_path, [*TINY, override], expected)
     assert not (tmp_path / "runs").exists(), "refused before Hydra creates the run folder"
 
 
@@ -86,13 +91,14 @@ def test_the_command_refuses_bad_input_in_one_line_before_it_writes(tmp_path):
     assert not (tmp_path / "runs").exists()
 
 
-def test_default_run_folder_and_resume_cannot_switch_task(tmp_path):
+def test_default_run_folder_and_resume_cannot_switch_task(tmp_path, monkeypatch, capsys):
     assert run_cli("method=oracle", *TINY, cwd=tmp_path).returncode == 0
     (run_dir,) = (tmp_path / "runs").iterdir()
     assert run_dir.name.startswith("franka_reach_oracle_") and (run_dir / "checkpoint.pt").is_file()
     before = {p.name: p.stat().st_mtime_ns for p in run_dir.rglob("*")}
-    refused(run_cli(f"resume={run_dir}", "task=franka_pick", cwd=tmp_path), "task=franka_pick: expected")
+    switched = [f"resume={run_dir}", "task=franka_pick"]
+    refused_in_process(monkeypatch, capsys, tmp_path, switched, "task=franka_pick: expected")
     (run_dir / "checkpoint.pt").unlink()
-    refused(run_cli(f"resume={run_dir}", cwd=tmp_path), "expected a checkpoint.pt in it")
+    refused_in_process(monkeypatch, capsys, tmp_path, [f"resume={run_dir}"], "expected a checkpoint.pt in it")
     del before["checkpoint.pt"]
     assert {p.name: p.stat().st_mtime_ns for p in run_dir.rglob("*")} == before, "the run folder is untouched"
