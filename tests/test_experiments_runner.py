@@ -122,7 +122,7 @@ def test_grid_runs_in_parallel_then_skips_when_run_again(tmp_path):
 
 @pytest.mark.slow
 def test_a_grid_cut_off_after_its_first_checkpoint_resumes(tmp_path):
-    iterations = 40
+    iterations = 12  # the cut comes at the first checkpoint, an iteration or two in
     grid = ("seed=0", f"scale.iterations={iterations}", "scale.checkpoint_every=1", "hydra.launcher.n_jobs=1")
     process = run_grid(*grid, cwd=tmp_path, start_new_session=True)
     deadline = time.monotonic() + 300
